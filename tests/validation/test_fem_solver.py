@@ -157,3 +157,50 @@ def test_unconstrained_problem_reports_failure():
     assert not res.converged
     assert np.all(np.isfinite(res.displacement))
     assert res.message
+
+
+def _small_load_cantilever(tip_force, **options):
+    mesh = box_mesh((15e-3, 1.5e-3, 1.5e-3), (6, 1, 1), order=2)
+    forces = traction_load(mesh, mesh.node_set("xmax"), (0, 0, tip_force / 1.5e-3**2))
+    problem = FEMProblem(mesh, MAT, clamp(mesh.node_set("xmin")), nodal_forces=forces)
+    return mesh, problem, problem.solve({"n_steps": 1, **options})
+
+
+def test_small_load_converges_at_the_roundoff_floor():
+    """A 1e-12 N tip load: the 1e-9 relative tolerance (5e-22 N) is below the rounding noise
+    of the internal forces (~3e-16 N); without the floor Newton stalls and cuts its step."""
+    mesh, problem, res = _small_load_cantilever(1e-12)
+    assert res.converged and res.n_cuts == 0, res.message
+    assert res.iterations[0] <= 3
+    # the same compliance as a moderate (still linear) load, to round-off of the solve
+    _, _, ref = _small_load_cantilever(1e-6)
+    tip = mesh.node_set("xmax")
+    c_small = res.displacement[tip, 2].mean() / 1e-12
+    c_ref = ref.displacement[tip, 2].mean() / 1e-6
+    assert c_small == pytest.approx(c_ref, rel=1e-5)
+    # the floor is far below the load and far above the tolerance that could not be met
+    floor = 10.0 * problem.roundoff_force(res.displacement)
+    assert 1e-6 * 5e-13 < floor < 0.1 * 5e-13
+    # without the floor (and with the stagnation rule off) the same case fails
+    _, _, stuck = _small_load_cantilever(1e-12, roundoff_factor=0.0, stagnation_rtol=0.0,
+                                         max_iterations=6, max_cuts=1)
+    assert not stuck.converged
+
+
+def test_roundoff_floor_does_not_accept_unconverged_states():
+    # a tiny load whose initial residual is below the floor still gets its Newton correction
+    mesh, problem, res = _small_load_cantilever(1e-15)
+    tip = mesh.node_set("xmax")
+    assert res.converged
+    assert res.iterations[0] >= 1
+    assert res.displacement[tip, 2].mean() / 1e-15 == pytest.approx(2.98, rel=0.02)
+    # a nonlinear load with too few iterations is not declared converged by the floor
+    _, _, bad = _small_load_cantilever(1e-3, max_iterations=3, max_cuts=0)
+    assert not bad.converged
+    assert "round-off floor" in bad.message
+    # the floor is a rounding-noise level: ~1e-11 of the load's residual for a 1e-3 N load
+    _, problem, ok = _small_load_cantilever(1e-3)
+    assert ok.converged
+    assert problem.roundoff_force(ok.displacement) < 1e-10 * 1e-3
+    with pytest.raises(ValueError, match="roundoff_factor"):
+        SolverOptions(roundoff_factor=-1.0)

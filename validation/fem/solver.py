@@ -18,13 +18,29 @@ min_increment         1e-5     smallest load-factor increment before giving up
 growth                1.5      increment growth factor after an easy increment
 easy_iterations       6        an increment is easy when it converged in <= this many iterations
 divergence_factor     1e8      an increment fails when the residual exceeds this times its start
-stagnation_rtol       1e-6     round-off floor: also converged when ||r_free|| <= this * scale
+stagnation_rtol       1e-6     stagnation: also converged when ||r_free|| <= this * scale
                                and the last iteration reduced the residual by less than 10x
+roundoff_factor       10       round-off floor: also converged, after at least one Newton
+                               correction, when ||r_free|| <= roundoff_factor * eps * noise
+                               (see below); 0 disables the floor
 formulation           "mixed"  element formulation ("mixed" Q2/P1-disc or Q1/P0, "displacement")
 ====================  =======  =================================================================
 
 The force scale of an increment is max(||r_free|| at its first iteration, ||lambda f_mag||,
 ||lambda f_ext||), f_mag being the magnetic nodal forces (constant in u for a uniform field).
+
+Round-off floor.  A relative tolerance on a tiny load (a residual of 1e-22 N) can be below what
+double precision resolves, and Newton then stalls at the rounding noise of the internal forces
+and cuts its step until it gives up.  That noise has two parts: the isochoric stress
+mu J^-2/3 (F - I1/3 F^-T) is a difference of O(mu) terms whatever the strain, and every nodal
+force is a sum of element contributions of the size of the stress times the element area.  So
+
+    noise = mu ||g_free|| + ||(r_e)_e||,   g_(3a+i) = sum_e int_e |grad_X N_a| dV  (m^2),
+
+||(r_e)_e|| = sqrt(sum_e |r_e|^2) being the norm of all element residual vectors at the current
+state (N), and ``FEMProblem.roundoff_force(u)`` = eps * noise (eps = 2.2e-16).  The floor is
+roundoff_factor times that (the rod solver uses 1000 eps times its axial stiffness); it is
+applied only after a Newton correction, so an untouched start is never accepted by it.
 """
 
 from __future__ import annotations
@@ -69,6 +85,21 @@ def _solve_linear(K, rhs):
     return x + lu.solve(rhs - A @ x)
 
 
+def _unit_stress_force_norm(mesh: HexMesh, ref, free: np.ndarray, chunk: int = 2048) -> float:
+    """||g_free||, m^2, g_(3a+i) = sum_e int_e |grad_X N_a| dV: the nodal-force magnitude of a
+    unit stress (Pa) summed without cancellation (scale of the residual's rounding noise)."""
+    g = np.zeros(mesh.n_nodes)
+    for first in range(0, mesh.n_elements, chunk):
+        conn = mesh.elements[first:first + chunk]
+        X = mesh.nodes[conn]  # (ne, nl, 3)
+        J0 = np.einsum("eai,qaj->eqij", X, ref.dN)
+        dV = np.abs(np.linalg.det(J0)) * ref.weights[None, :]  # (ne, nq)
+        dNX = np.einsum("qak,eqkj->eqaj", ref.dN, np.linalg.inv(J0))
+        np.add.at(g, conn, np.einsum("eqa,eq->ea", np.linalg.norm(dNX, axis=-1), dV))
+    g3 = np.repeat(g, 3)
+    return float(np.linalg.norm(g3[free]))
+
+
 class AssemblyError(RuntimeError):
     """An element could not be evaluated (det F <= 0 or an inverted reference element)."""
 
@@ -87,6 +118,7 @@ class SolverOptions:
     easy_iterations: int = 6
     divergence_factor: float = 1e8
     stagnation_rtol: float = 1e-6
+    roundoff_factor: float = 10.0
     formulation: str = "mixed"
 
     def __post_init__(self) -> None:
@@ -96,7 +128,7 @@ class SolverOptions:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
         if int(self.max_cuts) != self.max_cuts or self.max_cuts < 0:
             raise ValueError(f"max_cuts must be a non-negative integer, got {self.max_cuts!r}")
-        for name in ("residual_rtol", "residual_atol", "stagnation_rtol"):
+        for name in ("residual_rtol", "residual_atol", "stagnation_rtol", "roundoff_factor"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
@@ -217,6 +249,21 @@ class FEMProblem:
         nd = self.pattern.element_dofs.shape[1]
         self._p_lin = np.zeros((ne, n_p, nd))  # K Mp^-1 Gm per element, Pa/m
         self._p_hat = np.zeros((ne, n_p))  # condensed pressure per element, Pa
+        self._unit_stress_force = _unit_stress_force_norm(mesh, self.reference, ~is_c)  # m^2
+        self._contribution_norm = 0.0  # ||(r_e)_e|| of the last assembly, N
+
+    def roundoff_force(self, displacement, load_factor: float = 1.0, pressure=None) -> float:
+        """Rounding noise of the free residual at a state, N: eps (mu ||g_free|| + ||(r_e)_e||).
+
+        See the module docstring; the Newton floor is SolverOptions.roundoff_factor times this.
+        """
+        self.assemble(displacement, load_factor, False, pressure)
+        return self._roundoff_force()
+
+    def _roundoff_force(self) -> float:
+        eps = np.finfo(np.float64).eps
+        return float(eps * (self.material.shear_modulus * self._unit_stress_force
+                            + self._contribution_norm))
 
     @property
     def n_dofs(self) -> int:
@@ -244,6 +291,7 @@ class FEMProblem:
         energies = np.zeros(self._chunk)
         statuses = np.zeros(self._chunk, dtype=np.int64)
         total = [0.0]
+        contribution = [0.0]
 
         use_state = pressure is not None and mixed
         p_state = self._p_hat if not use_state else np.ascontiguousarray(pressure)
@@ -258,6 +306,7 @@ class FEMProblem:
             if bad.size:
                 return (int(statuses[bad[0]]), first + int(bad[0]))
             total[0] += float(energies[:count].sum())
+            contribution[0] += float(np.sum(re_block[:count] ** 2))
             return 0
 
         r, data, status = assemble(self.pattern, kernel, self.mesh.n_elements, self._chunk,
@@ -268,6 +317,7 @@ class FEMProblem:
                 raise AssemblyError(f"element {e} has a non-positive reference Jacobian")
             raise AssemblyError(f"det F <= 0 in element {e} (inverted element)")
         energy = total[0]
+        self._contribution_norm = float(np.sqrt(contribution[0]))
         fext = load_factor * self.nodal_forces.ravel()
         r -= fext
         energy -= float(fext @ u.ravel())
@@ -310,8 +360,9 @@ class FEMProblem:
             if it == 0:
                 scale = max(scale, nr)
             done = nr <= max(options.residual_rtol * scale, options.residual_atol)
-            floor = it >= 2 and nr <= options.stagnation_rtol * scale and nr > 0.1 * hist[-2]
-            if done or floor:
+            stalled = it >= 2 and nr <= options.stagnation_rtol * scale and nr > 0.1 * hist[-2]
+            roundoff = it >= 1 and nr <= options.roundoff_factor * self._roundoff_force()
+            if done or stalled or roundoff:
                 if pressure is not None:
                     pressure[:] = self._p_hat
                 return True, it, hist, ("converged" if done else
@@ -319,7 +370,8 @@ class FEMProblem:
             if it == options.max_iterations:
                 return False, it, hist, (f"no convergence in {options.max_iterations} iterations "
                                          f"(residual {nr:.3e} N, tolerance "
-                                         f"{options.residual_rtol * scale:.3e} N)")
+                                         f"{options.residual_rtol * scale:.3e} N, round-off "
+                                         f"floor {options.roundoff_factor * self._roundoff_force():.3e} N)")
             if nr > options.divergence_factor * hist[0]:
                 return False, it, hist, f"residual diverged ({nr:.3e} N) at iteration {it}"
             K.data[self._bc_mask] = 0.0
