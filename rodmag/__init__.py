@@ -1,6 +1,12 @@
-"""rodmag: geometrically exact magnetoelastic Cosserat rod networks, solved by Newton's method."""
+"""rodmag: geometrically exact magnetoelastic Cosserat rod networks, solved by Newton's method.
 
-from . import sweep  # the module: rodmag.sweep.sweep, rodmag.sweep.SweepSpec
+This package is the engine only (numpy, scipy, numba): networks, fields, the element, the
+Newton and arc-length solvers and their results. Importing it loads nothing else.
+"""
+
+from importlib.metadata import PackageNotFoundError as _PackageNotFoundError
+from importlib.metadata import version as _version
+
 from .fields import DipoleField, Field, SumField, UniformField
 from .models import Cantilever, cantilever
 from .network import Network, Rod
@@ -10,8 +16,13 @@ from .sections import Material, RectSection, Section
 from .solver import SolverOptions, solve
 from .system import RigidBodyModeError, System
 
+try:
+    __version__ = _version("rodmag")
+except _PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0+unknown"
+
 __all__ = [
-    "sweep",
+    "__version__",
     "Material",
     "Section",
     "RectSection",
