@@ -16,7 +16,7 @@ def write_vtu(result, path) -> Path:
     (6 components, Gamma and kappa), ``force`` (N) and ``moment`` (N m) in global
     components, ``rod`` (the rod id of each element).
     """
-    import meshio
+    import meshio  # lazy: a heavy third-party package; import rodmag loads only numpy/scipy/numba
 
     path = Path(path)
     if path.suffix != ".vtu":

@@ -21,48 +21,16 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
-import scipy.sparse.linalg as spla
 
 from ._linalg import vector_norm as _norm
 from .fields import Field
+from .linsolve import factorize, lowest_eigenvalue, tangent_inertia
 from .network import Network
-from .solver import SolverOptions, _factorize
+from .solver import SolverOptions
 from .system import State, System
 
 __all__ = ["follow_path", "PathResult", "CriticalPoint", "tangent_inertia",
            "lowest_eigenvalue"]
-
-
-def tangent_inertia(K) -> int:
-    """Number of negative eigenvalues of the symmetric sparse tangent K (free DOFs).
-
-    Uses the pivots of a symmetric factorisation (Sylvester's law of inertia) when SuperLU
-    kept the symmetric ordering; otherwise counts eigenvalues directly.
-    """
-    n = K.shape[0]
-    if n == 0:
-        return 0
-    try:
-        lu = _factorize(K)
-        if np.array_equal(lu.perm_r, lu.perm_c):
-            return int(np.count_nonzero(lu.U.diagonal() < 0.0))
-    except RuntimeError:
-        pass
-    if n <= 3000:
-        return int(np.count_nonzero(sla.eigvalsh(K.toarray()) < 0.0))
-    vals = spla.eigsh(K, k=min(12, n - 2), sigma=0.0, which="LM", return_eigenvectors=False)
-    return int(np.count_nonzero(vals < 0.0))
-
-
-def lowest_eigenvalue(K) -> float:
-    """Eigenvalue of the symmetric tangent K closest to zero (signed)."""
-    n = K.shape[0]
-    if n <= 1500:
-        vals = sla.eigvalsh(K.toarray())
-    else:
-        vals = spla.eigsh(K, k=1, sigma=0.0, which="LM", return_eigenvectors=False)
-    return float(vals[np.argmin(np.abs(vals))])
 
 
 @dataclass(frozen=True)
@@ -174,7 +142,7 @@ def follow_path(
     lam = 0.0
     r, K, _, fscale = system.evaluate(state, lam)
     dr_dlam = system.load_derivative(state, lam)
-    lu = _factorize(K)
+    lu = factorize(K)
     dq_t = -lu.solve(dr_dlam)
     q_ref = float(_norm(dq_t * wf))
     if q_ref == 0.0 or not np.isfinite(q_ref):
@@ -201,7 +169,7 @@ def follow_path(
         # predictor along the tangent
         dr_dlam = system.load_derivative(state, lam)
         r, K, _, fscale = system.evaluate(state, lam)
-        lu = _factorize(K)
+        lu = factorize(K)
         dq_t = -lu.solve(dr_dlam)
         dlam = ds / np.sqrt(norm2(dq_t) + 1.0)
         if prev_dq is not None:
@@ -220,7 +188,7 @@ def follow_path(
             if rn <= options.rtol * fscale + options.atol + system.roundoff_force:
                 ok = True
                 break
-            lu = _factorize(K)
+            lu = factorize(K)
             dq_r = -lu.solve(system.reduce(r))
             dq_t = -lu.solve(system.load_derivative(trial, lam + Dlam))
             a = norm2(dq_t) + 1.0

@@ -14,7 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .element import _element_strains
+from .export import write_vtu as _write_vtu
+from .linsolve import tangent_inertia
+from .network import Network
 from .so3 import _exp_so3, _log_so3
+from .system import State, System
 
 __all__ = ["SolveResult", "StepRecord"]
 
@@ -50,8 +55,8 @@ class SolveResult:
         The states reached at each requested load factor (``load_factors=``, or the final one).
     """
 
-    system: object
-    state: object
+    system: System
+    state: State
     load_factor: float
     converged: bool
     message: str
@@ -72,7 +77,7 @@ class SolveResult:
         return int(sum(s.iterations for s in self.steps))
 
     @property
-    def network(self):
+    def network(self) -> Network:
         return self.system.network
 
     # ---------------------------------------------------------------- nodes
@@ -120,8 +125,6 @@ class SolveResult:
         Gamma (material components, dimensionless; Gamma = (1, 0, 0) unstretched) and
         kappa (1/m), Eqs. E1-E2 of ``rodmag.element``.
         """
-        from .element import _element_strains
-
         a = self.system.arrays
         out = np.empty((a["conn"].shape[0], 6))
         _element_strains(a["conn"], self.state.x, self.state.R, a["Da"], a["Db"], a["L0"], out)
@@ -182,16 +185,12 @@ class SolveResult:
 
     def negative_eigenvalues(self) -> int:
         """Number of negative eigenvalues of the tangent at this state (0: stable)."""
-        from .pathfollow import tangent_inertia
-
         _, K, _, _ = self.system.evaluate(self.state, self.load_factor)
         return tangent_inertia(K)
 
     def write_vtu(self, path) -> None:
         """Write the deformed network to a VTU file for ParaView (see rodmag.export)."""
-        from .export import write_vtu
-
-        write_vtu(self, path)
+        _write_vtu(self, path)
 
     def summary(self) -> str:
         """One-line status."""

@@ -33,16 +33,20 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from ._linalg import vector_norm as _norm
 from .assembly import scatter_vector
 from .fields import Field
+from .linsolve import factorize
 from .network import Network
 from .results import SolveResult, StepRecord
 from .system import State, System
 
 __all__ = ["SolverOptions", "solve", "newton"]
+
+#: Former private name, kept only because benchmarks/bench_core.py imports it;
+#: use ``rodmag.linsolve.factorize``.
+_factorize = factorize
 
 
 @dataclass(frozen=True)
@@ -81,20 +85,6 @@ class NewtonOutcome:
     message: str = ""
 
 
-def _factorize(K):
-    """Sparse LU of the symmetric tangent: symmetric ordering, diagonal pivots first.
-
-    Diagonal pivoting keeps the fill of a symmetric factorisation (about 10x less than
-    threshold pivoting on rod networks); if it breaks down, partial pivoting is used.
-    """
-    Kc = K.tocsc()
-    try:
-        return spla.splu(Kc, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                         options=dict(SymmetricMode=True))
-    except RuntimeError:
-        return spla.splu(Kc, permc_spec="MMD_AT_PLUS_A")
-
-
 def _relax_positions(system: System, state: State, lam: float) -> State:
     """One Newton step on the free positions with the rotations held fixed.
 
@@ -113,7 +103,7 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     keep = pos_map >= 0
     r_pos = np.bincount(pos_map[keep], weights=r[keep], minlength=K.shape[0])
     try:
-        dx = -_factorize(K).solve(r_pos)
+        dx = -factorize(K).solve(r_pos)
     except RuntimeError:
         return state
     if not np.all(np.isfinite(dx)):
@@ -138,7 +128,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions) -> 
         if it == options.max_iterations:
             break
         try:
-            lu = _factorize(K)
+            lu = factorize(K)
             dq_free = -lu.solve(system.reduce(r))
         except RuntimeError as exc:  # singular factor
             return NewtonOutcome(state, False, it, residuals, f"tangent is singular ({exc})")
