@@ -44,7 +44,7 @@ import rodmag as rm
 
 from .fem import Dirichlet, FEMProblem, NeoHookeanMagnet, SolverOptions, mesh_extruded_quads
 from .fem.cantilever import face_kinematics
-from .s7 import richardson
+from .convergence import richardson
 
 __all__ = [
     "UnitCellParameters", "UnitCellResult", "UnitCellConvergence", "unit_cell_geometry",
@@ -356,7 +356,8 @@ def unit_cell_convergence(params: UnitCellParameters, rod_elements=(1, 2, 4, 8, 
         fs.append(params.t / f)
     fv = np.array(fv)
     fs = np.array(fs)
-    ref, rate = richardson(fs, fv)
+    rich = richardson(fs, fv)
+    ref, rate = rich.extrapolated, rich.order
     return UnitCellConvergence(qty, np.asarray(rod_elements), rv, rt, np.abs(rv - rref) /
                                abs(rref), fs, fv, np.array(ft), np.array(fd),
                                np.abs(fv - ref) / abs(ref), ref, rate)
