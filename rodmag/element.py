@@ -46,6 +46,8 @@ and magnetic parts and applied once.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
@@ -66,6 +68,8 @@ from ._linalg import (
     _tvec,
 )
 from .so3 import _jl_coefficients, _jlinv_coefficients, _log_so3_t, _tmatrix_t
+
+__all__ = ["ElementArrays", "evaluate_elements", "element_strains"]
 
 # Elements per work unit of _assemble_elements (each unit allocates its scratch once).
 _CHUNK = 256
@@ -240,7 +244,7 @@ def _add_bilinear(psi, Ji, coef, v, z0, Lua, Lub, c, H):
 
 
 @nb.njit(cache=True)
-def _element_kernel(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B, lam, W):
+def _element_kernel(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B, lam, W):
     """:func:`_rod_element` on tuples; writes f to W[_F] and K to W[_K:_K + 12].
 
     xa, xb, rho0, psi0, CN, CM, mc, B are 3-tuples; La, Lb, dB row-major 9-tuples; d2B a
@@ -387,9 +391,9 @@ def _element_kernel(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B
                 W[_K + 6 + i, j] += w
                 W[_K + 6 + i, 6 + j] += w
 
-    # magnetic, axial part (E5), in global coordinates: -lam max_ B(x_m) . dx
-    if lam != 0.0 and max_ != 0.0:
-        c = -lam * max_
+    # magnetic, axial part (E5), in global coordinates: -lam axial_moment B(x_m) . dx
+    if lam != 0.0 and axial_moment != 0.0:
+        c = -lam * axial_moment
         e_mag += c * _tdot(B, dx)
         gB = _tmtv(dB, dx)  # d(B . dx)/dx_m
         for i in range(3):
@@ -410,12 +414,12 @@ def _element_kernel(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B
 
 
 @nb.njit(cache=True)
-def _rod_element(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B, lam, f, K):
+def _rod_element(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B, lam, f, K):
     """Energy, residual and tangent of one magnetoelastic rod element (E1-E5).
 
     xa, xb (3,) m; La, Lb (3, 3) current end triads; L0 m; rho0 = L0 Gamma0 (3,) m;
     psi0 = L0 kappa0 (3,); CN (3,) N; CM (3,) N m^2; mc = A M_c (3,) A m (material
-    components); max_ = A M_1 A m (axial coupling, 0 for the rotation model); B (3,) T,
+    components); axial_moment = A M_1 A m (axial coupling, 0 for the rotation model); B (3,) T,
     dB (3, 3) T/m, d2B (3, 3, 3) T/m^2 at the midpoint; lam the load factor scaling B.
     Writes f (12,) N / N m and K (12, 12); returns (elastic energy, magnetic energy) J.
     Loops call :func:`_element_kernel` with per-thread scratch instead.
@@ -423,7 +427,7 @@ def _rod_element(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B, l
     W = np.empty((_W_ROWS, 12))
     e_el, e_mag = _element_kernel(
         _tvec(xa), _tvec(xb), _tmat(La), _tmat(Lb), L0, _tvec(rho0), _tvec(psi0), _tvec(CN),
-        _tvec(CM), _tvec(mc), max_, _tvec(B), _tmat(dB), _tten(d2B), lam, W,
+        _tvec(CM), _tvec(mc), axial_moment, _tvec(B), _tmat(dB), _tten(d2B), lam, W,
     )
     for i in range(12):
         f[i] = W[_F, i]
@@ -433,8 +437,8 @@ def _rod_element(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B, l
 
 
 @nb.njit(cache=True)
-def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, max_, B, dB,
-                    d2B, lam, fe, ke, energy, W):
+def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment,
+                    B, dB, d2B, lam, fe, ke, energy, W):
     """Evaluate elements start..stop-1 into fe, ke, energy with the scratch W."""
     nb_rows = B.shape[0]
     for e in range(start, stop):
@@ -445,7 +449,7 @@ def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
         Lb = _tmm(_trow33(R, ib), _trow33(Db, e))
         e_el, e_mag = _element_kernel(
             _trow3(x, ia), _trow3(x, ib), La, Lb, L0[e], _trow3(rho0, e), _trow3(psi0, e),
-            _trow3(CN, e), _trow3(CM, e), _trow3(mc, e), max_[e], _trow3(B, k),
+            _trow3(CN, e), _trow3(CM, e), _trow3(mc, e), axial_moment[e], _trow3(B, k),
             _trow33(dB, k), _trow333(d2B, k), lam, W,
         )
         for i in range(12):
@@ -457,8 +461,8 @@ def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
 
 
 @nb.njit(cache=True, parallel=True)
-def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B, lam,
-                       fe, ke, energy):
+def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
+                       lam, fe, ke, energy):
     """Evaluate every element: fe (n_el, 12), ke (n_el, 12, 12), energy (n_el, 2).
 
     conn (n_el, 2) node ids; x (n_nodes, 3); R (n_nodes, 3, 3); field arrays have either one
@@ -470,16 +474,17 @@ def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, max_, B, 
     for ch in nb.prange(n_chunks):
         W = np.empty((_W_ROWS, 12))
         _assemble_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db, L0,
-                        rho0, psi0, CN, CM, mc, max_, B, dB, d2B, lam, fe, ke, energy, W)
+                        rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B, lam, fe, ke, energy,
+                        W)
 
 
 @nb.njit(cache=True)
-def _assemble_elements_serial(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, max_, B, dB,
-                              d2B, lam, fe, ke, energy):
+def _assemble_elements_serial(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
+                              dB, d2B, lam, fe, ke, energy):
     """Same as :func:`_assemble_elements` on one thread (small networks: no launch cost)."""
     W = np.empty((_W_ROWS, 12))
-    _assemble_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, max_, B,
-                    dB, d2B, lam, fe, ke, energy, W)
+    _assemble_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
+                    axial_moment, B, dB, d2B, lam, fe, ke, energy, W)
 
 
 @nb.njit(cache=True)
@@ -498,3 +503,65 @@ def _element_strains(conn, x, R, Da, Db, L0, strains):
         for i in range(3):
             strains[e, i] = rho[i] / L0[e]
             strains[e, 3 + i] = psi[i] / L0[e]
+
+
+# ---------------------------------------------------------------- element arrays and wrappers
+class ElementArrays(NamedTuple):
+    """The per-element arrays of a network, one row per element, entity-first.
+
+    Built by :meth:`rodmag.Network.element_arrays`; the kernels above take them as plain
+    arrays, unpacked in :func:`evaluate_elements` and :func:`element_strains` only.
+    """
+
+    #: (n_el, 2) int64: node ids of end a and end b.
+    connectivity: np.ndarray
+    #: (n_el, 3, 3) float: reference triad D_a at end a (columns d1, d2, d3).
+    reference_triad_a: np.ndarray
+    #: (n_el, 3, 3) float: reference triad D_b at end b.
+    reference_triad_b: np.ndarray
+    #: (n_el,) float, m: reference length L0 = |rho0|.
+    reference_length: np.ndarray
+    #: (n_el, 3) float, m: rho0 = L0 Gamma0, reference translational strain times L0 (E2).
+    reference_relative_translation: np.ndarray
+    #: (n_el, 3) float, rad: psi0 = L0 kappa0 = log(D_a^T D_b), reference curvature times L0.
+    reference_relative_rotation: np.ndarray
+    #: (n_el, 3) float, N: diagonal of C_N = diag(EA, kGA, kGA) (E3).
+    stretch_shear_stiffness: np.ndarray
+    #: (n_el, 3) float, N m^2: diagonal of C_M = diag(GJ, EI_2, EI_3) (E3).
+    bend_twist_stiffness: np.ndarray
+    #: (n_el, 3) float, A m: A M_c, magnetic moment per unit length the section carries
+    #: rigidly, material components (E4).
+    carried_magnetic_moment: np.ndarray
+    #: (n_el,) float, A m: A M_1, axial magnetic moment per unit length coupled to the
+    #: stretch (E5); zero for the rotation model.
+    axial_magnetic_moment: np.ndarray
+    #: (n_el,) int64: id of the rod each element belongs to.
+    rod_index: np.ndarray
+
+
+def evaluate_elements(elements: ElementArrays, x, R, B, dB, d2B, lam: float, fe, ke, energy,
+                      parallel: bool) -> None:
+    """Residuals fe (n_el, 12), tangents ke (n_el, 12, 12), energies (n_el, 2) J, in place.
+
+    x (n_nodes, 3) m and R (n_nodes, 3, 3) are the state; B (k, 3) T, dB (k, 3, 3) T/m,
+    d2B (k, 3, 3, 3) T/m^2 the field at the element midpoints (k = n_el) or uniform (k = 1);
+    lam the load factor. ``parallel`` picks the multi-threaded kernel.
+    """
+    kernel = _assemble_elements if parallel else _assemble_elements_serial
+    kernel(elements.connectivity, x, R, elements.reference_triad_a, elements.reference_triad_b,
+           elements.reference_length, elements.reference_relative_translation,
+           elements.reference_relative_rotation, elements.stretch_shear_stiffness,
+           elements.bend_twist_stiffness, elements.carried_magnetic_moment,
+           elements.axial_magnetic_moment, np.ascontiguousarray(B), np.ascontiguousarray(dB),
+           np.ascontiguousarray(d2B), float(lam), fe, ke, energy)
+
+
+def element_strains(elements: ElementArrays, x, R) -> np.ndarray:
+    """Current strains (n_el, 6) = [Gamma (3), dimensionless; kappa (3), 1/m] (E1, E2).
+
+    x (n_nodes, 3) m and R (n_nodes, 3, 3) are the state.
+    """
+    out = np.empty((elements.connectivity.shape[0], 6))
+    _element_strains(elements.connectivity, x, R, elements.reference_triad_a,
+                     elements.reference_triad_b, elements.reference_length, out)
+    return out

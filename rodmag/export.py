@@ -22,10 +22,10 @@ def write_vtu(result, path) -> Path:
     if path.suffix != ".vtu":
         raise ValueError(f"VTU output needs a .vtu file name, got {str(path)!r}")
     net = result.network
-    conn = result.system.arrays["conn"]
+    elements = result.system.elements
+    conn = elements.connectivity
     rot = np.array([result.rotation_vector(i) for i in range(net.n_nodes)])
     forces = result.internal_forces()
-    rod_of = np.array(net._rod_of, dtype=np.int64)
     mesh = meshio.Mesh(
         points=result.positions,
         cells=[("line", conn.astype(np.int64))],
@@ -34,7 +34,7 @@ def write_vtu(result, path) -> Path:
             "strain": [result.element_strains()],
             "force": [forces["force"]],
             "moment": [forces["moment"]],
-            "rod": [rod_of],
+            "rod": [elements.rod_index],
         },
     )
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .element import _element_strains
+from .element import ElementArrays, _element_strains
 from .sections import Material, Section, stiffness_from
 from .so3 import exp_so3_many
 
@@ -398,8 +398,12 @@ class Network:
             F[n] += f
         return F
 
-    def element_arrays(self, magnetic_model: str = "continuum") -> dict:
-        """Arrays of the element kernel (see ``rodmag.element``), one row per element."""
+    def element_arrays(self, magnetic_model: str = "continuum") -> ElementArrays:
+        """The per-element arrays of the element kernels (see ``rodmag.element``).
+
+        ``magnetic_model`` ("continuum" or "rotation") decides how the axial magnetization
+        enters: as ``axial_magnetic_moment`` (continuum) or carried with the section.
+        """
         if magnetic_model not in ("continuum", "rotation"):
             raise ValueError(
                 f"magnetic_model must be 'continuum' or 'rotation', got {magnetic_model!r}"
@@ -433,12 +437,16 @@ class Network:
         Mhat = M.copy()
         Mhat[is_global] = np.einsum("eji,ej->ei", Dm, M[is_global])
         mc = area[:, None] * Mhat
-        max_ = np.zeros(n_el)
+        axial = np.zeros(n_el)
         if magnetic_model == "continuum":
-            max_ = mc[:, 0].copy()
+            axial = mc[:, 0].copy()
             mc[:, 0] = 0.0
-        return dict(conn=conn, Da=Da, Db=Db, L0=L0, rho0=rho0, psi0=psi0, CN=CN, CM=CM,
-                    mc=mc, max_=max_)
+        return ElementArrays(
+            connectivity=conn, reference_triad_a=Da, reference_triad_b=Db, reference_length=L0,
+            reference_relative_translation=rho0, reference_relative_rotation=psi0,
+            stretch_shear_stiffness=CN, bend_twist_stiffness=CM, carried_magnetic_moment=mc,
+            axial_magnetic_moment=axial, rod_index=rod_of,
+        )
 
     def __repr__(self):
         return (f"Network({self.n_nodes} nodes, {len(self.rods)} rods, {self.n_elements} elements, "

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .element import _element_strains
+from .element import element_strains
 from .export import write_vtu as _write_vtu
 from .linsolve import tangent_inertia
 from .network import Network
@@ -125,21 +125,18 @@ class SolveResult:
         Gamma (material components, dimensionless; Gamma = (1, 0, 0) unstretched) and
         kappa (1/m), Eqs. E1-E2 of ``rodmag.element``.
         """
-        a = self.system.arrays
-        out = np.empty((a["conn"].shape[0], 6))
-        _element_strains(a["conn"], self.state.x, self.state.R, a["Da"], a["Db"], a["L0"], out)
-        return out
+        return element_strains(self.system.elements, self.state.x, self.state.R)
 
     def midpoint_triads(self) -> np.ndarray:
         """(n_elements, 3, 3): current midpoint triads La exp(psi / 2)."""
-        a = self.system.arrays
-        conn = a["conn"]
+        el = self.system.elements
+        conn = el.connectivity
         out = np.empty((conn.shape[0], 3, 3))
         psi = np.empty(3)
         half = np.empty((3, 3))
         for e in range(conn.shape[0]):
-            La = self.state.R[conn[e, 0]] @ a["Da"][e]
-            Lb = self.state.R[conn[e, 1]] @ a["Db"][e]
+            La = self.state.R[conn[e, 0]] @ el.reference_triad_a[e]
+            Lb = self.state.R[conn[e, 1]] @ el.reference_triad_b[e]
             _log_so3(La.T @ Lb, psi)
             _exp_so3(0.5 * psi, half)
             out[e] = La @ half
@@ -153,11 +150,11 @@ class SolveResult:
         m = C_M (kappa - kappa0) (N m: torsion, bending, bending), and ``force``, ``moment``
         the same in global components (rotated by the midpoint triad).
         """
-        a = self.system.arrays
+        el = self.system.elements
         s = self.element_strains()
-        L0 = a["L0"][:, None]
-        n = a["CN"] * (s[:, :3] - a["rho0"] / L0)
-        m = a["CM"] * (s[:, 3:] - a["psi0"] / L0)
+        L0 = el.reference_length[:, None]
+        n = el.stretch_shear_stiffness * (s[:, :3] - el.reference_relative_translation / L0)
+        m = el.bend_twist_stiffness * (s[:, 3:] - el.reference_relative_rotation / L0)
         T = self.midpoint_triads()
         return dict(force_material=n, moment_material=m,
                     force=np.einsum("eij,ej->ei", T, n), moment=np.einsum("eij,ej->ei", T, m))

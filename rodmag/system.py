@@ -12,7 +12,9 @@ so it is force-like: N for displacement DOFs and N m for rotation DOFs.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numba as nb
 import numpy as np
@@ -21,7 +23,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ._linalg import vector_norm as _norm
 from .assembly import Pattern, scatter_vector
-from .element import _assemble_elements, _assemble_elements_serial, _element_strains
+from .element import ElementArrays, element_strains, evaluate_elements
 from .fields import Field, UniformField
 from .network import DOF_NAMES, Network
 from .so3 import _exp_so3
@@ -33,6 +35,14 @@ __all__ = ["System", "RigidBodyModeError", "State"]
 _ROUNDOFF_FACTOR = 1000.0
 #: Networks with fewer elements are evaluated on one thread (thread start-up costs more).
 PARALLEL_MIN_ELEMENTS = 8192
+#: Former string keys of ``System.arrays`` and the ``ElementArrays`` fields they name.
+_LEGACY_ARRAY_KEYS = {
+    "conn": "connectivity", "Da": "reference_triad_a", "Db": "reference_triad_b",
+    "L0": "reference_length", "rho0": "reference_relative_translation",
+    "psi0": "reference_relative_rotation", "CN": "stretch_shear_stiffness",
+    "CM": "bend_twist_stiffness", "mc": "carried_magnetic_moment",
+    "max_": "axial_magnetic_moment",
+}
 
 
 class RigidBodyModeError(ValueError):
@@ -72,6 +82,12 @@ class System:
     field : Field or None
         Applied field (scaled by the load factor); None means no field.
     magnetic_model : {"continuum", "rotation"}
+
+    Attributes
+    ----------
+    elements : ElementArrays
+        The per-element arrays (connectivity, reference triads and strains, stiffnesses,
+        magnetic moments), one row per element.
     """
 
     def __init__(self, network: Network, field: Field | None = None,
@@ -85,11 +101,11 @@ class System:
         self.network = network
         self.field = field
         self.magnetic_model = magnetic_model
-        self.arrays = network.element_arrays(magnetic_model)
+        self.elements: ElementArrays = network.element_arrays(magnetic_model)
         self.X0 = network.reference_positions
         self.n_nodes = self.X0.shape[0]
         self.n_dofs = 6 * self.n_nodes
-        conn = self.arrays["conn"]
+        conn = self.elements.connectivity
         self.edofs = (6 * conn[:, :, None] + np.arange(6)[None, None, :]).reshape(-1, 12)
         fixed, values = network.constraint_arrays()
         master, offset = network.tie_arrays()
@@ -112,7 +128,7 @@ class System:
         self.free_map = index[rep]
         self.n_free = self.free.size
         self.loads = network.load_array().ravel()
-        self.element_length = float(np.median(self.arrays["L0"]))
+        self.element_length = float(np.median(self.elements.reference_length))
         self._check_rigid_body_modes(fixed, master, tied)
         self.pattern = Pattern(self.edofs, self.free_map, self.free_map)
         is_pos = np.zeros(self.n_dofs, dtype=bool)
@@ -134,19 +150,31 @@ class System:
         else:
             self._uniform_field = None
         # the residual cannot be resolved below the rounding error of the stress resultants
-        a = self.arrays
+        el = self.elements
         self.roundoff_force = float(
             _ROUNDOFF_FACTOR * np.finfo(float).eps
-            * np.sqrt(np.sum(a["CN"].max(axis=1) ** 2)
-                      + np.sum((a["CM"].max(axis=1) / (a["L0"] * self.element_length)) ** 2)))
+            * np.sqrt(np.sum(el.stretch_shear_stiffness.max(axis=1) ** 2)
+                      + np.sum((el.bend_twist_stiffness.max(axis=1)
+                                / (el.reference_length * self.element_length)) ** 2)))
         # DOF scaling for norms: forces in N, moments divided by a length
         self.dof_scale = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / self.element_length)],
                                  self.n_nodes)
 
+    @property
+    def arrays(self) -> Mapping[str, np.ndarray]:
+        """Read-only mapping of the element arrays under their former string keys.
+
+        ``"conn"``, ``"Da"``, ``"Db"``, ``"L0"``, ``"rho0"``, ``"psi0"``, ``"CN"``, ``"CM"``,
+        ``"mc"``, ``"max_"``. Kept only for code outside the engine that still reads
+        ``system.arrays[...]``; use :attr:`elements` (an ``ElementArrays``) instead.
+        """
+        return MappingProxyType({key: getattr(self.elements, name)
+                                 for key, name in _LEGACY_ARRAY_KEYS.items()})
+
     # ------------------------------------------------------------------ checks
     def _check_rigid_body_modes(self, fixed: np.ndarray, master: np.ndarray,
                                 tied: np.ndarray) -> None:
-        conn = self.arrays["conn"]
+        conn = self.elements.connectivity
         n = self.n_nodes
         tn = np.flatnonzero(tied)
         rows_ = np.r_[conn[:, 0], tn]
@@ -230,21 +258,16 @@ class System:
     def _field_rows(self, state: State):
         if self._uniform_field is not None:
             return self._uniform_field
-        conn = self.arrays["conn"]
+        conn = self.elements.connectivity
         xm = 0.5 * (state.x[conn[:, 0]] + state.x[conn[:, 1]])
         return self.field.evaluate(xm)
 
     def element_terms(self, state: State, lam: float):
         """Element residuals (n_el, 12), tangents (n_el, 12, 12), energies (n_el, 2)."""
-        a = self.arrays
         B, dB, d2B = self._field_rows(state)
-        kernel = (_assemble_elements if a["conn"].shape[0] >= PARALLEL_MIN_ELEMENTS
-                  else _assemble_elements_serial)
-        kernel(a["conn"], state.x, state.R, a["Da"], a["Db"], a["L0"], a["rho0"],
-                           a["psi0"], a["CN"], a["CM"], a["mc"], a["max_"],
-                           np.ascontiguousarray(B), np.ascontiguousarray(dB),
-                           np.ascontiguousarray(d2B), float(lam), self._fe, self._ke,
-                           self._energy)
+        evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, self._ke,
+                          self._energy,
+                          parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
         return self._fe, self._ke, self._energy
 
     def evaluate(self, state: State, lam: float, tangent: bool = True):
@@ -269,12 +292,12 @@ class System:
         moment (material components) and l the median element length; the Newton tolerance
         is relative to it.
         """
-        a = self.arrays
-        strains = np.empty((a["conn"].shape[0], 6))
-        _element_strains(a["conn"], state.x, state.R, a["Da"], a["Db"], a["L0"], strains)
-        L0 = a["L0"][:, None]
-        n = a["CN"] * (strains[:, :3] - a["rho0"] / L0)
-        m = a["CM"] * (strains[:, 3:] - a["psi0"] / L0) / self.element_length
+        el = self.elements
+        strains = element_strains(el, state.x, state.R)
+        L0 = el.reference_length[:, None]
+        n = el.stretch_shear_stiffness * (strains[:, :3] - el.reference_relative_translation / L0)
+        m = (el.bend_twist_stiffness * (strains[:, 3:] - el.reference_relative_rotation / L0)
+             / self.element_length)
         return float(np.sqrt(np.sum(n * n) + np.sum(m * m))
                      + _norm(lam * self.loads * self.dof_scale))
 

@@ -72,7 +72,7 @@ def reference_energy(xa, xb, Ra, Rb, p, field, lam):
     e_el = L0 * (0.5 * dg @ (p["CN"] * dg) + 0.5 * dk @ (p["CM"] * dk))  # (E3)
     Bm = lam * field.B(0.5 * (xa + xb))
     e_mag = -L0 * Bm @ (La @ Jl @ p["mc"])  # (E4), mc = A M_c
-    e_mag += -p["max_"] * Bm @ (xb - xa)  # (E5), max_ = A M_1
+    e_mag += -p["axial_moment"] * Bm @ (xb - xa)  # (E5), axial_moment = A M_1
     return e_el, e_mag
 
 
@@ -88,7 +88,7 @@ def fast(state, p, field, lam):
     f = np.zeros(12)
     K = np.zeros((12, 12))
     e_el, e_mag = _rod_element(xa, xb, Ra @ p["Da"], Rb @ p["Db"], p["L0"], p["rho0"],
-                               p["psi0"], p["CN"], p["CM"], p["mc"], p["max_"], B, dB, d2B,
+                               p["psi0"], p["CN"], p["CM"], p["mc"], p["axial_moment"], B, dB, d2B,
                                lam, f, K)
     return e_el, e_mag, f, K
 
@@ -103,11 +103,11 @@ def random_case(seed, angle, field_kind, model):
     rho0 = np.array([L0, 0.0, 0.0]) + 0.1 * L0 * rng.normal(size=3)
     M = rng.normal(size=3)
     if model == "rotation":
-        mc, max_ = M, 0.0
+        mc, axial_moment = M, 0.0
     else:  # continuum-consistent: carried (0, M2, M3) and stretch-coupled M1
-        mc, max_ = np.array([0.0, M[1], M[2]]), M[0]
+        mc, axial_moment = np.array([0.0, M[1], M[2]]), M[0]
     p = dict(L0=L0, Da=Da, Db=Db, rho0=rho0, psi0=psi0, CN=rng.uniform(0.5, 3.0, 3),
-             CM=rng.uniform(0.5, 3.0, 3), mc=mc, max_=max_)
+             CM=rng.uniform(0.5, 3.0, 3), mc=mc, axial_moment=axial_moment)
     G = rng.normal(size=(3, 3)) if field_kind != "uniform" else np.zeros((3, 3))
     T = rng.normal(size=(3, 3, 3)) if field_kind == "quadratic" else np.zeros((3, 3, 3))
     field = QuadraticField(rng.normal(size=3), G, T + T.transpose(0, 2, 1), rng.normal(size=3))
@@ -201,14 +201,14 @@ def test_assemble_matches_single_elements(per_element_field):
     L0 = rng.uniform(0.5, 2.0, n_el)
     rho0, psi0, mc = (rng.normal(size=(n_el, 3)) for _ in range(3))
     CN, CM = (rng.uniform(0.5, 2.0, (n_el, 3)) for _ in range(2))
-    max_ = rng.normal(size=n_el)
+    axial_moment = rng.normal(size=n_el)
     rows = n_el if per_element_field else 1
     B, dB, d2B = rng.normal(size=(rows, 3)), rng.normal(size=(rows, 3, 3)), rng.normal(
         size=(rows, 3, 3, 3))
     fe, ke, energy = np.zeros((n_el, 12)), np.zeros((n_el, 12, 12)), np.zeros((n_el, 2))
     lam = 0.7
-    _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, max_, B, dB, d2B, lam,
-                       fe, ke, energy)
+    _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
+                       lam, fe, ke, energy)
     strains = np.zeros((n_el, 6))
     _element_strains(conn, x, R, Da, Db, L0, strains)
     f, K = np.zeros(12), np.zeros((12, 12))
@@ -217,7 +217,7 @@ def test_assemble_matches_single_elements(per_element_field):
         k = e if per_element_field else 0
         La, Lb = R[ia] @ Da[e], R[ib] @ Db[e]
         en = _rod_element(x[ia], x[ib], La, Lb, L0[e], rho0[e], psi0[e], CN[e], CM[e], mc[e],
-                          max_[e], B[k], dB[k], d2B[k], lam, f, K)
+                          axial_moment[e], B[k], dB[k], d2B[k], lam, f, K)
         # (the triads La, Lb are formed in the kernel: equal up to rounding)
         np.testing.assert_allclose(fe[e], f, rtol=0, atol=1e-13 * np.abs(f).max())
         np.testing.assert_allclose(ke[e], K, rtol=0, atol=1e-13 * np.abs(K).max())
