@@ -32,11 +32,16 @@ def _vector3(name, value) -> np.ndarray:
 
 
 class Field:
-    """Base class: ``evaluate(points) -> (B, dB, d2B)``."""
+    """Base class: ``evaluate(points) -> (B, dB, d2B)``.
+
+    ``evaluate`` takes points (n, 3) float, m, and returns B (n, 3) T, dB (n, 3, 3) T/m and
+    d2B (n, 3, 3, 3) T/m^2 (see the module docstring for the index order).
+    """
 
     uniform = False
 
     def evaluate(self, points):  # pragma: no cover - abstract
+        """(B (n, 3) T, dB (n, 3, 3) T/m, d2B (n, 3, 3, 3) T/m^2) at points (n, 3) m."""
         raise NotImplementedError
 
     def __add__(self, other):
@@ -51,7 +56,7 @@ class Field:
 
 @dataclass(frozen=True, eq=False)
 class UniformField(Field):
-    """Spatially uniform field B (3,) T."""
+    """Spatially uniform field B (3,) float, T (read-only)."""
 
     B: np.ndarray
 
@@ -133,7 +138,7 @@ class DipoleField(Field):
 
 @dataclass(frozen=True, eq=False)
 class SumField(Field):
-    """Superposition of fields."""
+    """Superposition of fields (nested sums are flattened); uniform if all parts are."""
 
     fields: tuple
 

@@ -41,7 +41,7 @@ class Rod:
     elements: np.ndarray
     section: Section
     material: Material
-    magnetization: np.ndarray  # (3,) A/m in the global reference frame, or material comps
+    magnetization: np.ndarray  # (3,) float, A/m: global components, or material ones
     magnetization_frame: str
 
 
@@ -103,10 +103,12 @@ class Network:
     # ------------------------------------------------------------------ nodes
     @property
     def n_nodes(self) -> int:
+        """Number of nodes, those added by ``add_node`` and those along the rods."""
         return len(self._X)
 
     @property
     def n_elements(self) -> int:
+        """Number of two-node elements over all rods."""
         return len(self._conn)
 
     @property
@@ -383,7 +385,7 @@ class Network:
 
     # ------------------------------------------------------------------ compiled arrays
     def constraint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(constrained (n_nodes, 6) bool, prescribed values (n_nodes, 6) float)."""
+        """(constrained (n_nodes, 6) bool, prescribed values (n_nodes, 6) float, m / rad)."""
         fixed = np.zeros((self.n_nodes, 6), dtype=bool)
         value = np.zeros((self.n_nodes, 6))
         for (n, c), v in self._constraints.items():
@@ -392,7 +394,7 @@ class Network:
         return fixed, value
 
     def load_array(self) -> np.ndarray:
-        """Nodal dead loads (n_nodes, 6): force N, moment N m."""
+        """Nodal dead loads (n_nodes, 6) float: force (N), then moment (N m)."""
         F = np.zeros((self.n_nodes, 6))
         for n, f in self._forces.items():
             F[n] += f

@@ -26,7 +26,11 @@ __all__ = ["SolveResult", "StepRecord"]
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One load increment: target load factor, Newton iterations, residual history."""
+    """One load increment: target load factor, Newton iterations, residual history.
+
+    ``residuals`` is the list of scaled residual norms (N; moments divided by the median
+    element length), one per Newton iteration, the initial one first.
+    """
 
     load_factor: float
     iterations: int
@@ -41,6 +45,10 @@ class SolveResult:
 
     Attributes
     ----------
+    system : System
+        The compiled network, field and magnetic model that were solved.
+    state : State
+        The last converged state (positions (n_nodes, 3) m, rotations (n_nodes, 3, 3)).
     converged : bool
         True when the final load factor was reached.
     load_factor : float
@@ -78,6 +86,7 @@ class SolveResult:
 
     @property
     def network(self) -> Network:
+        """The solved network."""
         return self.system.network
 
     # ---------------------------------------------------------------- nodes
@@ -128,7 +137,7 @@ class SolveResult:
         return element_strains(self.system.elements, self.state.x, self.state.R)
 
     def midpoint_triads(self) -> np.ndarray:
-        """(n_elements, 3, 3): current midpoint triads La exp(psi / 2)."""
+        """(n_elements, 3, 3) float: current midpoint triads La exp(psi / 2) (columns d1-d3)."""
         el = self.system.elements
         conn = el.connectivity
         out = np.empty((conn.shape[0], 3, 3))
@@ -166,7 +175,8 @@ class SolveResult:
         return e
 
     def residual(self) -> np.ndarray:
-        """(n_nodes, 6) out-of-balance forces; at constrained DOFs these are the reactions."""
+        """(n_nodes, 6) float out-of-balance forces (N, N m); at constrained DOFs these are
+        the reactions."""
         r, _, _, _ = self.system.evaluate(self.state, self.load_factor, tangent=False)
         return r.reshape(-1, 6)
 

@@ -78,6 +78,8 @@ class SolverOptions:
 
 @dataclass
 class NewtonOutcome:
+    """Result of :func:`newton` on one increment: final state, status, scaled residuals (N)."""
+
     state: State
     converged: bool
     iterations: int

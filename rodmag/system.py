@@ -51,7 +51,7 @@ class RigidBodyModeError(ValueError):
 
 @dataclass
 class State:
-    """Node positions x (n_nodes, 3) m and rotations R (n_nodes, 3, 3)."""
+    """Node positions x (n_nodes, 3) float, m, and rotations R (n_nodes, 3, 3) float."""
 
     x: np.ndarray
     R: np.ndarray
@@ -226,17 +226,18 @@ class System:
 
     # ------------------------------------------------------------------ state
     def initial_state(self) -> State:
+        """The reference state: x = X0 (n_nodes, 3) m, R = I (n_nodes, 3, 3)."""
         return State(self.X0.copy(), np.broadcast_to(np.eye(3), (self.n_nodes, 3, 3)).copy())
 
     def apply(self, state: State, dq: np.ndarray, alpha: float = 1.0) -> State:
-        """New state from a full increment dq (n_dofs,)."""
+        """New state from a full increment dq (n_dofs,) float (m, rad) scaled by ``alpha``."""
         out = State(np.empty_like(state.x), np.empty_like(state.R))
         _apply_increment(state.x, state.R, np.ascontiguousarray(dq, dtype=float), float(alpha),
                          out.x, out.R)
         return out
 
     def reduce(self, r: np.ndarray) -> np.ndarray:
-        """Full vector (n_dofs,) -> free DOFs (n_free,): T^T r (tied DOFs add to masters)."""
+        """Full vector (n_dofs,) float -> free DOFs (n_free,): T^T r (tied DOFs add to masters)."""
         keep = self.free_map >= 0
         return np.bincount(self.free_map[keep], weights=r[keep], minlength=self.n_free)
 
@@ -263,7 +264,11 @@ class System:
         return self.field.evaluate(xm)
 
     def element_terms(self, state: State, lam: float):
-        """Element residuals (n_el, 12), tangents (n_el, 12, 12), energies (n_el, 2)."""
+        """Element residuals (n_el, 12) N / N m, tangents (n_el, 12, 12), energies (n_el, 2) J.
+
+        The three arrays are the System's own buffers, overwritten by the next call.
+        Energies are [elastic, magnetic] per element.
+        """
         B, dB, d2B = self._field_rows(state)
         evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, self._ke,
                           self._energy,
@@ -271,7 +276,12 @@ class System:
         return self._fe, self._ke, self._energy
 
     def evaluate(self, state: State, lam: float, tangent: bool = True):
-        """Residual (n_dofs,), free-free tangent (csr or None), energies dict, force scale."""
+        """Residual, tangent, energies and force scale of a state at load factor ``lam``.
+
+        Returns (residual (n_dofs,) float, N / N m; free-free tangent (n_free, n_free) csr,
+        or None when ``tangent=False``; dict of energies ``elastic``, ``magnetic``,
+        ``external_work``, J; force scale, N, see :meth:`force_scale`).
+        """
         fe, ke, energy = self.element_terms(state, lam)
         r = scatter_vector(self.edofs, fe, self.n_dofs) - lam * self.loads
         K = self.pattern.assemble(ke) if tangent else None

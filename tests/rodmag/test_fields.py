@@ -19,7 +19,8 @@ def test_dipole_gradients_match_finite_differences(rng):
         e[j] = h
         Bp, dBp, _ = f.evaluate(x + e)
         Bm, dBm, _ = f.evaluate(x - e)
-        assert np.allclose((Bp - Bm) / (2 * h), dB[:, :, j], rtol=1e-6, atol=1e-9 * np.abs(dB).max())
+        assert np.allclose((Bp - Bm) / (2 * h), dB[:, :, j], rtol=1e-6,
+                           atol=1e-9 * np.abs(dB).max())
         assert np.allclose((dBp - dBm) / (2 * h), d2B[:, :, :, j], rtol=1e-5,
                            atol=1e-8 * np.abs(d2B).max())
     # divergence- and curl-free outside the source

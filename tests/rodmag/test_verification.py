@@ -35,7 +35,8 @@ def test_load_ten_from_rest_in_one_call_with_few_iterations():
 
 
 def test_twist_of_beam_magnetized_across_its_width():
-    """M along +width (d2 = y), B along the thickness (z): twist phi with GJ phi'' + AMB cos phi = 0."""
+    """M along +width (d2 = y), B along the thickness (z): twist phi with
+    GJ phi'' + AMB cos phi = 0."""
     load = 2.0
     sec = rm.RectSection(width=5e-3, depth=1.5e-3)
     G = MAT.shear_modulus
