@@ -132,12 +132,16 @@ def mesh_extruded_quads(points2d, quads, depth: float, n_depth: int, order: int 
 
     Parameters
     ----------
-    points2d : (n_points, 2) float, m, corner points in the x-y plane
+    points2d : (n_points, 2) float, m, points in the x-y plane
     quads : (n_quads, 4) int, corner indices, counter-clockwise (seen from +z); quads sharing
-        an edge must share its two corner points (a conforming mesh)
+        an edge must share its two corner points (a conforming mesh).  For order 2 also
+        (n_quads, 9) int: 9-node quads in gmsh order (corners 0-3, mid-edge nodes of the
+        edges 01, 12, 23, 30, centre), whose mid-side and centre points (e.g. on curved
+        boundaries) are used as given; neighbours must share their mid-edge points.
     depth : float, m, extrusion length along +z (z from 0 to depth)
     n_depth : int, element layers through the depth
-    order : 1 (8-node hexes) or 2 (27-node hexes; straight-sided, midside nodes at midpoints)
+    order : 1 (8-node hexes) or 2 (27-node hexes; with 4-node quads straight-sided, midside
+        nodes at midpoints)
 
     Returns
     -------
@@ -148,8 +152,11 @@ def mesh_extruded_quads(points2d, quads, depth: float, n_depth: int, order: int 
     quads = np.asarray(quads)
     if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
         raise ValueError(f"points2d must be a finite (n, 2) array, got shape {pts.shape}")
-    if quads.ndim != 2 or quads.shape[1] != 4 or quads.shape[0] == 0:
-        raise ValueError(f"quads must be a non-empty (m, 4) int array, got shape {quads.shape}")
+    if quads.ndim != 2 or quads.shape[1] not in (4, 9) or quads.shape[0] == 0:
+        raise ValueError(f"quads must be a non-empty (m, 4) or (m, 9) int array, got shape "
+                         f"{quads.shape}")
+    if quads.shape[1] == 9 and order != 2:
+        raise ValueError(f"9-node quads need order 2, got order {order!r}")
     if not np.issubdtype(quads.dtype, np.integer):
         raise TypeError(f"quads must be integers, got dtype {quads.dtype}")
     if quads.min() < 0 or quads.max() >= pts.shape[0]:
@@ -161,7 +168,8 @@ def mesh_extruded_quads(points2d, quads, depth: float, n_depth: int, order: int 
     if order not in (1, 2):
         raise ValueError(f"order must be 1 or 2, got {order!r}")
     n_depth = int(n_depth)
-    q = quads.astype(np.int64)
+    q9 = quads.astype(np.int64) if quads.shape[1] == 9 else None
+    q = quads[:, :4].astype(np.int64)
     c = pts[q]  # (m, 4, 2)
     # signed area (shoelace) of each quad: must be positive (counter-clockwise)
     area2 = np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, axis=1)
@@ -170,7 +178,14 @@ def mesh_extruded_quads(points2d, quads, depth: float, n_depth: int, order: int 
         bad = np.flatnonzero(area2 <= 0)[:5]
         raise ValueError(f"quads must be counter-clockwise with positive area; bad quads {bad}")
     # 2D node table: lookup (xi, eta) in {-1,0,1}^2 -> 2D node id for every quad
-    if order == 1:
+    if q9 is not None:
+        pts2 = pts
+        lookup = {
+            (-1, -1): q9[:, 0], (1, -1): q9[:, 1], (1, 1): q9[:, 2], (-1, 1): q9[:, 3],
+            (0, -1): q9[:, 4], (1, 0): q9[:, 5], (0, 1): q9[:, 6], (-1, 0): q9[:, 7],
+            (0, 0): q9[:, 8],
+        }
+    elif order == 1:
         pts2 = pts
         lookup = {(-1, -1): q[:, 0], (1, -1): q[:, 1], (1, 1): q[:, 2], (-1, 1): q[:, 3]}
     else:

@@ -368,10 +368,11 @@ class FEMProblem:
                 return True, it, hist, ("converged" if done else
                                         "converged (residual at its round-off floor)")
             if it == options.max_iterations:
+                floor = options.roundoff_factor * self._roundoff_force()
                 return False, it, hist, (f"no convergence in {options.max_iterations} iterations "
                                          f"(residual {nr:.3e} N, tolerance "
                                          f"{options.residual_rtol * scale:.3e} N, round-off "
-                                         f"floor {options.roundoff_factor * self._roundoff_force():.3e} N)")
+                                         f"floor {floor:.3e} N)")
             if nr > options.divergence_factor * hist[0]:
                 return False, it, hist, f"residual diverged ({nr:.3e} N) at iteration {it}"
             K.data[self._bc_mask] = 0.0
