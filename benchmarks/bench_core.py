@@ -14,7 +14,7 @@ import numpy as np
 
 import rodmag as rm
 from rodmag.assembly import scatter_vector
-from rodmag.solver import _factorize
+from rodmag.linsolve import factorize
 from validation.elastica import magnetic_elastica
 
 MAT = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
@@ -74,7 +74,7 @@ def scaling_table(sizes, repeats):
         t_asm, (r, K) = _median_time(assemble, repeats)
 
         def factor_solve():
-            return _factorize(K).solve(r[S.free])
+            return factorize(K).solve(r[S.free])
 
         t_lin, _ = _median_time(factor_solve, repeats)
         rows.append([n, S.free.size, f"{t_asm * 1e3:.1f}", f"{t_lin * 1e3:.1f}",

@@ -67,7 +67,7 @@ def time_size(n: int, repeats: int, *, t: float, elements_per_strut: int, model:
 
 def time_cylinder(name, cell, n_around, n_along, *, field=None, strain=None, steps=1,
                   elements_per_strut=8, repeats=3, model="continuum"):
-    from lattices.cylinder import build_cylinder_network, cylinder
+    from lattices import build_cylinder_network, cylinder
 
     geom = cylinder(cell, n_around, n_along)
     pattern = lt.paper_pattern() if field is not None else None

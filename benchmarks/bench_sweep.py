@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_sweep.py`` (1000 designs per run; ``--quick``: 40).
 
-Each design is the paper's S4 array (:func:`validation.designs.evaluate`): the magnetic cell
+Each design is the paper's S4 array (:func:`rodmag.app.designs.evaluate`): the magnetic cell
 (h = 6 mm, l = 4 mm, alpha = 60 deg, depth 1 mm) tiled 6 x 6, the paper's magnetization,
 B = 0.04 T along +y, rollers left and bottom, continuum magnetic model, 4 elements per strut
 (912 elements, 852 nodes), strut width t spread evenly over 0.8 to 1.2 mm (every design
@@ -13,7 +13,7 @@ distinct). Rows:
 * ``pool``: ``workers=k`` local processes, one numba thread each;
 * ``dask``: a ``LocalCluster`` of k single-threaded worker processes (started before the clock).
 
-Wall time covers the whole :func:`rodmag.sweep.sweep` call (pool start-up and per-worker
+Wall time covers the whole :func:`rodmag.app.sweep.sweep` call (pool start-up and per-worker
 warm-up included; the serial rows are warmed before the clock). Parallel efficiency =
 rate / (k x serial rate with one thread). "steady /s" counts designs per second between the
 first and the last completion, without start-up.
@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rodmag.sweep import Parameter, SweepSpec, sweep
-from validation import designs
+from rodmag.app import designs
+from rodmag.app.sweep import Parameter, SweepSpec, sweep
 
 FIXED = {"family": "reentrant", "h": 6e-3, "l": 4e-3, "alpha_deg": 60.0, "depth": 1e-3,
          "nx": 6, "ny": 6, "magnetization": "paper", "field": 0.04, "model": "continuum"}

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 from validation.cylinder import plot_cylinder_result
-from validation.inverse import PAPER_TARGET, design_cylinder, design_for_stiffness
+from rodmag.app.inverse import PAPER_TARGET, design_cylinder, design_for_stiffness
 
 
 def main(argv=None):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from validation import planar
 from validation import plotting as pl
-from validation.cases import _json_ready
+from rodmag.app.cases import _json_ready
 
 
 def main(argv=None):

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rodmag.sweep import read_store, run_sweep_file
+from rodmag.app.sweep import read_store, run_sweep_file
 
 HERE = Path(__file__).resolve().parent
 PANELS = {  # output -> (label, colour map)

@@ -1,15 +1,22 @@
-"""Lattice geometry: unit cells, tiling, magnetization patterns, solids; builds rodmag networks.
+"""Geometry floor: unit cells, tiling, wrapping, magnetization patterns, solids, rod problems.
+
+Imports only the engine (:mod:`rodmag`) below it. :mod:`lattices.problems` is the one place a
+planar or wrapped lattice becomes a rod problem (network, field, supports, node sets, measures);
+:mod:`lattices.supports` and :mod:`lattices.measures` hold the supports and what is measured.
 
 Units are SI throughout (m, rad, A/m). Typical use::
 
     import lattices as lt
     cell = lt.paper_magnetic_cell(t=0.5e-3)               # ReEntrant, X = 8 mm, Y = 4 sqrt(3) mm
     geom = lt.tile(cell, 6, 6)                            # the paper's 6 x 6 array
-    net, sets = lt.build_network(geom, material, magnetization=lt.paper_pattern())
+    prob = lt.planar_problem(geom, material, magnetization=lt.paper_pattern(),
+                             field=(0.0, 0.04, 0.0))     # rollers left and bottom
+    res = prob.solve()
+    prob.measure(res.positions).right_mean_ux
     lt.export_stl(geom, "lattice.stl")
 """
 
-from .build import build_network, rigid_end_lengths
+from .build import build_cylinder_network, build_network, rigid_end_lengths
 from .cells import (
     RIB_KINDS,
     Hexagonal,
@@ -20,6 +27,7 @@ from .cells import (
     paper_magnetic_cell,
     paper_mechanical_cell,
 )
+from .cylinder import CylinderGeometry, cylinder, wrap
 from .magnetization import (
     PAPER_M_INCLINED_DOWN,
     PAPER_M_INCLINED_UP,
@@ -31,8 +39,11 @@ from .magnetization import (
     evaluate_magnetization,
     paper_pattern,
 )
+from .measures import CylinderMeasures, EdgeMeasures, cylinder_measures, edge_measures
 from .plot import plot_lattice
+from .problems import LatticeProblem, cylinder_problem, periodic_problem, planar_problem
 from .solid import export_stl, extrude, lattice_polygon, solid_mesh, strut_rectangles
+from .supports import ROLLER_VARIANTS
 from .tiling import BOUNDARY_NAMES, PLACEMENTS, LatticeGeometry, honeycomb_counts, tile
 
 __all__ = [
@@ -44,8 +55,13 @@ __all__ = [
     # magnetization
     "KindPattern", "AxialPattern", "UniformPattern", "NoMagnetization", "FunctionPattern",
     "paper_pattern", "evaluate_magnetization", "PAPER_M_INCLINED_UP", "PAPER_M_INCLINED_DOWN",
-    # networks
-    "build_network", "rigid_end_lengths",
+    # wrapping
+    "CylinderGeometry", "cylinder", "wrap",
+    # networks and rod problems
+    "build_network", "build_cylinder_network", "rigid_end_lengths",
+    "LatticeProblem", "planar_problem", "cylinder_problem", "periodic_problem", "ROLLER_VARIANTS",
+    # measures
+    "EdgeMeasures", "edge_measures", "CylinderMeasures", "cylinder_measures",
     # solids
     "lattice_polygon", "strut_rectangles", "extrude", "solid_mesh", "export_stl",
     # drawing

@@ -1,4 +1,4 @@
-"""Building a rodmag network from a planar lattice geometry.
+"""Building a rodmag network from a planar or a wrapped lattice geometry.
 
 Every lattice node becomes one network node at ``(x, y, 0)``; every rib becomes one rod from its
 start node to its end node (rightward or upward), with a rectangular section of width ``t``
@@ -17,8 +17,13 @@ import math
 
 import numpy as np
 
+import rodmag as rm
+
+from .cylinder import CYLINDER_BOUNDARY_NAMES, CylinderGeometry
 from .magnetization import evaluate_magnetization
 from .tiling import BOUNDARY_NAMES, LatticeGeometry
+
+__all__ = ["build_network", "build_cylinder_network", "rigid_end_lengths"]
 
 
 def rigid_end_lengths(geometry: LatticeGeometry, rigid_end_length=0.0) -> np.ndarray:
@@ -91,8 +96,6 @@ def build_network(
         Network node ids of ``'left'``, ``'right'``, ``'bottom'``, ``'top'`` (each sorted along
         its side) and ``'nodes'``: the network id of every lattice node, (n_nodes,).
     """
-    import rodmag as rm
-
     if not isinstance(geometry, LatticeGeometry):
         raise TypeError(f"geometry must be a LatticeGeometry, got {type(geometry).__name__}")
     if not isinstance(material, rm.Material):
@@ -125,3 +128,63 @@ def build_network(
     node_sets = {name: ids[geometry.boundary[name]] for name in BOUNDARY_NAMES}
     node_sets["nodes"] = ids
     return net, node_sets
+
+
+def build_cylinder_network(geometry: CylinderGeometry, material, elements_per_strut: int = 8,
+                           magnetization=None, *, shear_coefficient: float = 5.0 / 6.0):
+    """A rodmag network of the wrapped lattice: curved rods, d3 outward.
+
+    Parameters
+    ----------
+    geometry : CylinderGeometry
+    material : rodmag.Material
+    elements_per_strut : int >= 1
+        Elements per rib; each of the two half ribs meeting on the seam gets half of them.
+    magnetization : pattern, function, (n_ribs, 3) array or None
+        Evaluated on the *planar* array (A/m, planar frame), then carried into each rib's
+        local frame (x -> hoop, y -> axial, z -> radial).
+
+    Returns
+    -------
+    network : rodmag.Network (rod k is rib k)
+    node_sets : dict with ``'bottom_ring'``, ``'top_ring'`` and ``'nodes'`` (network id of
+        every wrapped node).
+    """
+    if not isinstance(geometry, CylinderGeometry):
+        raise TypeError(f"geometry must be a CylinderGeometry, got {type(geometry).__name__}")
+    n_ok = isinstance(elements_per_strut, (int, np.integer))
+    if isinstance(elements_per_strut, bool) or not n_ok \
+            or elements_per_strut < 1:
+        raise ValueError(f"elements_per_strut must be an int >= 1, got {elements_per_strut!r}")
+    planar = geometry.planar
+    M = evaluate_magnetization(planar, magnetization)
+    section = rm.RectSection(width=planar.cell.t, depth=planar.cell.depth,
+                             shear_coefficient=shear_coefficient)
+    net = rm.Network()
+    ids = np.array([net.add_node(p) for p in geometry.nodes], dtype=np.int64)
+    xy = np.asarray(planar.nodes)
+    half = np.asarray(planar.rib_cut).any(axis=1)
+    for k, (pa, pb) in enumerate(np.asarray(planar.ribs)):
+        # the two half ribs that meet on the seam get half the elements each, so the whole
+        # rib is discretised exactly like the others (and the answer keeps the symmetry)
+        n_el = max(1, int(elements_per_strut) // 2) if half[k] else int(elements_per_strut)
+        s = np.linspace(0.0, 1.0, n_el + 1)
+        A, Bp = xy[pa], xy[pb]
+        pts2 = A[None, :] + s[:, None] * (Bp - A)[None, :]
+        path = geometry.map_points(pts2)
+        path[0] = geometry.nodes[geometry.planar_to_node[pa]]
+        path[-1] = geometry.nodes[geometry.planar_to_node[pb]]
+        normals = geometry.outward_normals(pts2)
+        t = (Bp - A) / np.linalg.norm(Bp - A)
+        th = pts2[:, 0] / geometry.radius
+        tangents = np.column_stack([-np.sin(th) * t[0], np.cos(th) * t[0],
+                                    np.full_like(th, t[1])])
+        m = M[k]
+        m_material = (m[0] * t[0] + m[1] * t[1], -m[0] * t[1] + m[1] * t[0], m[2])
+        net.add_rod(int(ids[geometry.ribs[k, 0]]), int(ids[geometry.ribs[k, 1]]),
+                    section=section, material=material, elements=n_el,
+                    path=path, normal=normals, tangents=tangents, magnetization=m_material,
+                    magnetization_frame="material")
+    sets = {name: ids[geometry.boundary[name]] for name in CYLINDER_BOUNDARY_NAMES}
+    sets["nodes"] = ids
+    return net, sets

@@ -221,35 +221,6 @@ class HoneycombCell:
         return _readonly(m)
 
     @cached_property
-    def _unit_cell(self):
-        from .tiling import tile  # the unit cell is the 1 x 1 array
-
-        return tile(self, 1, 1)
-
-    @property
-    def vertices(self) -> np.ndarray:
-        """(n_vertices, 2) float, m: nodes of the unit cell in the box ``[0, X] x [0, Y]``.
-
-        Includes the two mid-span cut points on the left and right sides (ends of half ribs).
-        """
-        return self._unit_cell.nodes
-
-    @property
-    def ribs(self) -> np.ndarray:
-        """(n_ribs, 2) int: vertex-index pairs of the unit cell's ribs."""
-        return self._unit_cell.ribs
-
-    @property
-    def rib_kinds(self) -> np.ndarray:
-        """(n_ribs,) str: :class:`RibKind` value of each unit-cell rib."""
-        return self._unit_cell.rib_kinds
-
-    @property
-    def rib_lengths(self) -> np.ndarray:
-        """(n_ribs,) float, m: lengths of the unit-cell ribs (half ribs are ``h/2``)."""
-        return self._unit_cell.rib_lengths
-
-    @cached_property
     def _patch(self):
         """Infinite-tiling patch (unclipped): nodes, ribs, indices of the central period's ribs."""
         rng = range(-_PATCH, _PATCH + 1)

@@ -22,11 +22,10 @@ from typing import Mapping
 
 import numpy as np
 
-from .magnetization import evaluate_magnetization
 from .tiling import LatticeGeometry, tile
 
-__all__ = ["CylinderGeometry", "wrap", "cylinder", "build_cylinder_network",
-           "CylinderMeasures", "cylinder_measures", "cylinder_solid_mesh", "export_cylinder_stl"]
+__all__ = ["CylinderGeometry", "wrap", "cylinder", "cylinder_solid_mesh", "export_cylinder_stl",
+           "CYLINDER_BOUNDARY_NAMES"]
 
 CYLINDER_BOUNDARY_NAMES = ("bottom_ring", "top_ring")
 
@@ -153,109 +152,6 @@ def wrap(geometry: LatticeGeometry) -> CylinderGeometry:
 def cylinder(cell, cells_around: int, cells_along: int, *, placement="default") -> CylinderGeometry:
     """Tile ``cells_around`` x ``cells_along`` cells and wrap them: R = cells_around X / (2 pi)."""
     return wrap(tile(cell, cells_around, cells_along, placement=placement))
-
-
-def build_cylinder_network(geometry: CylinderGeometry, material, elements_per_strut: int = 8,
-                           magnetization=None, *, shear_coefficient: float = 5.0 / 6.0):
-    """A rodmag network of the wrapped lattice: curved rods, d3 outward.
-
-    Parameters
-    ----------
-    geometry : CylinderGeometry
-    material : rodmag.Material
-    elements_per_strut : int >= 1
-        Elements per rib; each of the two half ribs meeting on the seam gets half of them.
-    magnetization : pattern, function, (n_ribs, 3) array or None
-        Evaluated on the *planar* array (A/m, planar frame), then carried into each rib's
-        local frame (x -> hoop, y -> axial, z -> radial).
-
-    Returns
-    -------
-    network : rodmag.Network (rod k is rib k)
-    node_sets : dict with ``'bottom_ring'``, ``'top_ring'`` and ``'nodes'`` (network id of
-        every wrapped node).
-    """
-    import rodmag as rm
-
-    if not isinstance(geometry, CylinderGeometry):
-        raise TypeError(f"geometry must be a CylinderGeometry, got {type(geometry).__name__}")
-    n_ok = isinstance(elements_per_strut, (int, np.integer))
-    if isinstance(elements_per_strut, bool) or not n_ok \
-            or elements_per_strut < 1:
-        raise ValueError(f"elements_per_strut must be an int >= 1, got {elements_per_strut!r}")
-    planar = geometry.planar
-    M = evaluate_magnetization(planar, magnetization)
-    section = rm.RectSection(width=planar.cell.t, depth=planar.cell.depth,
-                             shear_coefficient=shear_coefficient)
-    net = rm.Network()
-    ids = np.array([net.add_node(p) for p in geometry.nodes], dtype=np.int64)
-    xy = np.asarray(planar.nodes)
-    half = np.asarray(planar.rib_cut).any(axis=1)
-    for k, (pa, pb) in enumerate(np.asarray(planar.ribs)):
-        # the two half ribs that meet on the seam get half the elements each, so the whole
-        # rib is discretised exactly like the others (and the answer keeps the symmetry)
-        n_el = max(1, int(elements_per_strut) // 2) if half[k] else int(elements_per_strut)
-        s = np.linspace(0.0, 1.0, n_el + 1)
-        A, Bp = xy[pa], xy[pb]
-        pts2 = A[None, :] + s[:, None] * (Bp - A)[None, :]
-        path = geometry.map_points(pts2)
-        path[0] = geometry.nodes[geometry.planar_to_node[pa]]
-        path[-1] = geometry.nodes[geometry.planar_to_node[pb]]
-        normals = geometry.outward_normals(pts2)
-        t = (Bp - A) / np.linalg.norm(Bp - A)
-        th = pts2[:, 0] / geometry.radius
-        tangents = np.column_stack([-np.sin(th) * t[0], np.cos(th) * t[0],
-                                    np.full_like(th, t[1])])
-        m = M[k]
-        m_material = (m[0] * t[0] + m[1] * t[1], -m[0] * t[1] + m[1] * t[0], m[2])
-        net.add_rod(int(ids[geometry.ribs[k, 0]]), int(ids[geometry.ribs[k, 1]]),
-                    section=section, material=material, elements=n_el,
-                    path=path, normal=normals, tangents=tangents, magnetization=m_material,
-                    magnetization_frame="material")
-    sets = {name: ids[geometry.boundary[name]] for name in CYLINDER_BOUNDARY_NAMES}
-    sets["nodes"] = ids
-    return net, sets
-
-
-@dataclass(frozen=True)
-class CylinderMeasures:
-    """Cylinder quantities of a deformed wrapped lattice (SI units).
-
-    radial_displacement : (n_nodes,) m, u_r = |(x, y)| - R at every lattice node.
-    hoop_strain : (n_nodes,) u_r / R.
-    mean_radius_change, max_radius_change : m (mean and max of u_r over the lattice nodes).
-    axial_length_change : m, mean z displacement of the top ring minus that of the bottom ring.
-    axial_strain : axial_length_change / H.
-    row_axial_strain : (n_rows - 1,) axial strain between consecutive rows of joints (mean z of
-        the nodes of each planar row), the local axial strain of the lattice.
-    row_hoop_strain : (n_rows,) mean hoop strain of each row.
-    """
-
-    radial_displacement: np.ndarray
-    hoop_strain: np.ndarray
-    mean_radius_change: float
-    max_radius_change: float
-    axial_length_change: float
-    axial_strain: float
-    row_axial_strain: np.ndarray
-    row_hoop_strain: np.ndarray
-
-
-def cylinder_measures(positions, geometry: CylinderGeometry, node_ids) -> CylinderMeasures:
-    """Measures from deformed positions (n_network_nodes, 3) m; node_ids = sets['nodes']."""
-    P = np.asarray(positions, dtype=float)[np.asarray(node_ids)]
-    X = geometry.nodes
-    R = geometry.radius
-    ur = np.hypot(P[:, 0], P[:, 1]) - R
-    top, bot = geometry.top_ring, geometry.bottom_ring
-    dz = float(np.mean(P[top, 2] - X[top, 2]) - np.mean(P[bot, 2] - X[bot, 2]))
-    ys = np.round(X[:, 2] / geometry.planar.cell.tolerance) * geometry.planar.cell.tolerance
-    rows = np.unique(ys)
-    zmean = np.array([P[ys == y, 2].mean() for y in rows])
-    row_axial = np.diff(zmean) / np.diff(rows) - 1.0
-    row_hoop = np.array([np.mean(ur[ys == y]) / R for y in rows])
-    return CylinderMeasures(ur, ur / R, float(ur.mean()), float(ur.max()), dz,
-                            dz / geometry.length, row_axial, row_hoop)
 
 
 def cylinder_solid_mesh(geometry: CylinderGeometry, *, max_segment: float | None = None,

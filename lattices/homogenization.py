@@ -23,58 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .build import build_network
-from .tiling import tile
+import rodmag as rm
 
-__all__ = ["PeriodicCell", "periodic_cell", "Homogenized", "homogenize", "average_stress",
+from .problems import PeriodicCell, periodic_problem
+
+__all__ = ["PeriodicCell", "Homogenized", "homogenize", "average_stress",
            "tangent_stiffness", "free_magnetic_strain"]
-
-
-@dataclass(frozen=True, eq=False)
-class PeriodicCell:
-    """A unit cell as a periodic rod network (build a new one per load case)."""
-
-    geometry: object
-    volume: float
-    pairs: np.ndarray  # (n_pairs, 2) network ids (follower, master)
-    pair_vectors: np.ndarray  # (n_pairs, 2) X_s - X_m, m
-    pinned: int
-
-
-def periodic_cell(cell, material, H=None, *, elements_per_strut: int = 8, magnetization=None,
-                  rigid_end_length=0.0):
-    """(network, PeriodicCell) for the macroscopic displacement gradient H (2, 2)."""
-    geo = tile(cell, 1, 1, placement="inclined_midlength")
-    net, sets = build_network(geo, material, elements_per_strut, magnetization,
-                              rigid_end_length)
-    X = net.reference_positions
-    tol = cell.tolerance
-    pairs = []
-    for a_name, b_name, axis in (("left", "right", 1), ("bottom", "top", 0)):
-        masters, followers = sets[a_name], sets[b_name]
-        if len(masters) != len(followers):
-            raise ValueError(f"the {a_name} and {b_name} sides of the cell do not match")
-        for f in followers:
-            d = np.abs(X[masters, axis] - X[f, axis])
-            k = int(np.argmin(d))
-            if d[k] > tol:
-                raise ValueError(f"node {f} on the {b_name} side has no periodic partner")
-            pairs.append((int(f), int(masters[k])))
-    pairs = np.array(pairs, dtype=np.int64)
-    vec = X[pairs[:, 0], :2] - X[pairs[:, 1], :2]
-    followers = set(pairs[:, 0].tolist())
-    H = np.zeros((2, 2)) if H is None else np.asarray(H, dtype=float)
-    if H.shape != (2, 2) or not np.all(np.isfinite(H)):
-        raise ValueError(f"H must be a finite (2, 2) displacement gradient, got {H!r}")
-    for n in range(net.n_nodes):
-        if n not in followers:
-            net.fix(n, "z", "rx", "ry")
-    for (f, m), v in zip(pairs, vec):
-        net.tie(int(f), int(m), offset=np.r_[H @ v, 0.0])
-    pinned = int(sets["left"][0])
-    net.fix(pinned, "x", "y")
-    V = geo.width * geo.height * cell.depth
-    return net, PeriodicCell(geo, V, pairs, vec, pinned)
 
 
 def average_stress(result, pc: PeriodicCell) -> np.ndarray:
@@ -140,10 +94,8 @@ class Homogenized:
 
 def _solve_case(cell, material, H, elements_per_strut, rigid_end_length, field=None,
                 magnetization=None, model="continuum", steps=1):
-    import rodmag as rm
-
-    net, pc = periodic_cell(cell, material, H, elements_per_strut=elements_per_strut,
-                            magnetization=magnetization, rigid_end_length=rigid_end_length)
+    net, pc = periodic_problem(cell, material, H, elements_per_strut=elements_per_strut,
+                               magnetization=magnetization, rigid_end_length=rigid_end_length)
     res = rm.solve(net, field, steps=steps, magnetic_model=model)
     return res, pc
 
@@ -220,8 +172,6 @@ def free_magnetic_strain(cell, material, field, magnetization, *, elements_per_s
     Solved for the symmetric macroscopic strain by quasi-Newton iterations with the
     homogenised stiffness as the Jacobian. Returns (H, average stress, iterations).
     """
-    import rodmag as rm
-
     hom = homogenize(cell, material, elements_per_strut=elements_per_strut)
     Cinv = np.linalg.inv(hom.C)
     H = np.zeros((2, 2))

@@ -20,12 +20,16 @@ engines. The mesh occupies ``0 <= z <= depth``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import shapely
-import trimesh
 from shapely.geometry import MultiPolygon, Polygon
 
 from .tiling import LatticeGeometry
+
+if TYPE_CHECKING:  # trimesh is imported where a mesh is made: it costs seconds at import
+    import trimesh
 
 JOINT_STYLES: tuple[str, ...] = ("round", "polygon")
 
@@ -104,6 +108,8 @@ def extrude(polygon: Polygon | MultiPolygon, depth: float) -> trimesh.Trimesh:
     if not np.isfinite(depth) or depth <= 0:
         raise ValueError(f"depth must be a positive finite length in m, got {depth!r}")
     polys = list(polygon.geoms) if isinstance(polygon, MultiPolygon) else [polygon]
+    import trimesh  # heavy optional-at-import dependency, loaded on use
+
     meshes = []
     for poly in polys:
         vertices, faces = _triangulate(shapely.orient_polygons(poly))

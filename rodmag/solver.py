@@ -44,11 +44,6 @@ from .system import State, System
 
 __all__ = ["SolverOptions", "solve", "newton"]
 
-#: Former private name, kept only because benchmarks/bench_core.py imports it;
-#: use ``rodmag.linsolve.factorize``.
-_factorize = factorize
-
-
 @dataclass(frozen=True)
 class SolverOptions:
     """Newton and load-stepping options (see the module docstring for the table)."""

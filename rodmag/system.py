@@ -12,9 +12,7 @@ so it is force-like: N for displacement DOFs and N m for rotation DOFs.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numba as nb
 import numpy as np
@@ -35,16 +33,6 @@ __all__ = ["System", "RigidBodyModeError", "State"]
 _ROUNDOFF_FACTOR = 1000.0
 #: Networks with fewer elements are evaluated on one thread (thread start-up costs more).
 PARALLEL_MIN_ELEMENTS = 8192
-#: Former string keys of ``System.arrays`` and the ``ElementArrays`` fields they name.
-_LEGACY_ARRAY_KEYS = {
-    "conn": "connectivity", "Da": "reference_triad_a", "Db": "reference_triad_b",
-    "L0": "reference_length", "rho0": "reference_relative_translation",
-    "psi0": "reference_relative_rotation", "CN": "stretch_shear_stiffness",
-    "CM": "bend_twist_stiffness", "mc": "carried_magnetic_moment",
-    "max_": "axial_magnetic_moment",
-}
-
-
 class RigidBodyModeError(ValueError):
     """The supports leave a rigid-body motion free; the message names the free nodes."""
 
@@ -159,17 +147,6 @@ class System:
         # DOF scaling for norms: forces in N, moments divided by a length
         self.dof_scale = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / self.element_length)],
                                  self.n_nodes)
-
-    @property
-    def arrays(self) -> Mapping[str, np.ndarray]:
-        """Read-only mapping of the element arrays under their former string keys.
-
-        ``"conn"``, ``"Da"``, ``"Db"``, ``"L0"``, ``"rho0"``, ``"psi0"``, ``"CN"``, ``"CM"``,
-        ``"mc"``, ``"max_"``. Kept only for code outside the engine that still reads
-        ``system.arrays[...]``; use :attr:`elements` (an ``ElementArrays``) instead.
-        """
-        return MappingProxyType({key: getattr(self.elements, name)
-                                 for key, name in _LEGACY_ARRAY_KEYS.items()})
 
     # ------------------------------------------------------------------ checks
     def _check_rigid_body_modes(self, fixed: np.ndarray, master: np.ndarray,

@@ -26,16 +26,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import lattices as lt
-import rodmag as rm
-from lattices.cylinder import build_cylinder_network, cylinder, cylinder_measures
+
+from .paper import PAPER_S3, PAPER_S6, paper_material
+from .plotting import new_figure
 
 __all__ = ["CylinderStudy", "s3", "s6", "cells_around_sweep", "PAPER_S3", "PAPER_S6"]
 
-MATERIAL = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
-#: The paper's S3 result: radius +20 % at 20 % axial strain.
-PAPER_S3 = {"radius_change_percent": 20.0, "axial_strain_percent": 20.0, "poisson_ratio": -1.0}
-#: The paper's S6 result (homogenised shell): +1.1 mm radial (14.4 %), +5.8 % axial.
-PAPER_S6 = {"radius_change_mm": 1.1, "radius_change_percent": 14.4, "axial_change_percent": 5.8}
 
 
 @dataclass(frozen=True)
@@ -65,11 +61,12 @@ class CylinderStudy:
     parameters: dict = field(default_factory=dict)
 
 
-def _study(name, geom, net, sets, field_, steps, model, params):
-    res = rm.solve(net, field_, steps=steps, magnetic_model=model, history=True)
+def _study(name, prob: lt.LatticeProblem, steps, model, params):
+    geom, sets = prob.geometry, dict(prob.node_sets)
+    res = prob.solve(steps=steps, magnetic_model=model, history=True)
     rows = []
     for lam, x, _ in res.history:
-        m = cylinder_measures(x, geom, sets["nodes"])
+        m = prob.measure(x)
         rows.append((lam, m.mean_radius_change, m.max_radius_change, m.axial_strain))
     rows = np.array(rows)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -82,13 +79,10 @@ def _study(name, geom, net, sets, field_, steps, model, params):
 def s3(t: float = 0.3e-3, *, cells=(10, 10), strain: float = 0.2, elements: int = 8,
        steps: int = 10, depth: float = 1e-3, model: str = "continuum") -> CylinderStudy:
     """S3: wrapped half-scale cell, bottom ring clamped, top ring +``strain`` axially."""
-    geom = cylinder(lt.paper_mechanical_cell(t=t, depth=depth), cells[0], cells[1])
-    net, sets = build_cylinder_network(geom, MATERIAL, elements)
-    for n in sets["bottom_ring"]:
-        net.fix(n)
-    for n in sets["top_ring"]:
-        net.prescribe(n, "z", strain * geom.length)
-    return _study("S3", geom, net, sets, None, steps, model,
+    geom = lt.cylinder(lt.paper_mechanical_cell(t=t, depth=depth), cells[0], cells[1])
+    prob = lt.cylinder_problem(geom, paper_material(), elements_per_strut=elements,
+                               axial_strain=strain)
+    return _study("S3", prob, steps, model,
                   dict(t=t, cells=cells, strain=strain, elements=elements, depth=depth))
 
 
@@ -96,12 +90,11 @@ def s6(t: float = 1e-3, *, cells=(6, 6), field: float = 0.04, elements: int = 8,
        steps: int = 4, depth: float = 1e-3, model: str = "continuum",
        magnetization=None) -> CylinderStudy:
     """S6: wrapped magnetic cell, bottom ring clamped, B = ``field`` T along the axis."""
-    geom = cylinder(lt.paper_magnetic_cell(t=t, depth=depth), cells[0], cells[1])
+    geom = lt.cylinder(lt.paper_magnetic_cell(t=t, depth=depth), cells[0], cells[1])
     pattern = lt.paper_pattern() if magnetization is None else magnetization
-    net, sets = build_cylinder_network(geom, MATERIAL, elements, pattern)
-    for n in sets["bottom_ring"]:
-        net.fix(n)
-    return _study("S6", geom, net, sets, rm.UniformField([0, 0, field]), steps, model,
+    prob = lt.cylinder_problem(geom, paper_material(), elements_per_strut=elements,
+                               magnetization=pattern, field=(0.0, 0.0, field))
+    return _study("S6", prob, steps, model,
                   dict(t=t, cells=cells, field=field, elements=elements, depth=depth))
 
 
@@ -129,20 +122,16 @@ def plot_cylinder(study: CylinderStudy, path, *, scale: float = 1.0) -> None:
 
 def plot_cylinder_result(res, radius: float, path, *, name: str = "", scale: float = 1.0):
     """3D PNG of a solved wrapped lattice (rodmag SolveResult), coloured by u_r (mm)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     net = res.network
     X0 = net.reference_positions
     X = res.positions
     R = radius
-    conn = res.system.arrays["conn"]
+    conn = res.system.elements.connectivity
     ur_nodes = np.hypot(X[:, 0], X[:, 1]) - R
     ur_el = 0.5 * (ur_nodes[conn[:, 0]] + ur_nodes[conn[:, 1]])
-    fig = plt.figure(figsize=(10, 5))
+    fig = new_figure(figsize=(10, 5))
     for k, (P, title) in enumerate(((X0, "undeformed"), (X0 + scale * (X - X0), "deformed"))):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
         segs = np.stack([P[conn[:, 0]], P[conn[:, 1]]], axis=1) * 1e3
@@ -166,5 +155,4 @@ def plot_cylinder_result(res, radius: float, path, *, name: str = "", scale: flo
             fig.colorbar(lc, ax=ax, shrink=0.6, label="radial displacement (mm)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

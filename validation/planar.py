@@ -46,20 +46,23 @@ import scipy.optimize
 
 import lattices as lt
 import rodmag as rm
+from lattices import supports
+from lattices.measures import EdgeMeasures, edge_measures
+from lattices.supports import ROLLER_VARIANTS
 
+from .paper import PAPER, paper_material
 from .references import gibson_ashby_poisson_ratios
 
 __all__ = [
     "PAPER", "ROLLER_VARIANTS", "MAGNETIC_MODELS", "STOCKY_LIMIT", "DEFAULT_T_MAGNETIC",
     "DEFAULT_T_MECHANICAL",
-    "paper_material", "planar_network", "apply_roller", "edge_measures", "follow_load_path",
+    "paper_material", "planar_network", "edge_measures", "follow_load_path",
     "EdgeMeasures", "MechanicalResult", "MagneticResult", "FieldSweepResult", "WidthScanResult",
     "CalibrationResult", "PoissonLimitResult",
     "mechanical_study", "s1_unit_cell", "s2_array", "s4_magnetic", "s5_field_sweep",
     "s4_width_scan", "calibrate_width", "poisson_limit",
 ]
 
-ROLLER_VARIANTS: tuple[str, ...] = ("symmetry", "plain")
 MAGNETIC_MODELS: tuple[str, ...] = ("continuum", "rotation")
 
 #: t/l above which a strut is too stocky for a rod model to be trusted (calibration flag)
@@ -70,53 +73,17 @@ DEFAULT_T_MAGNETIC = 1.0e-3
 DEFAULT_T_MECHANICAL = 0.2e-3
 
 
-@dataclass(frozen=True)
-class PaperValues:
-    """The paper's numbers for the planar studies (seed Secs. 3.2-3.3), SI units."""
-
-    shear_modulus: float = 3.0e5  # Pa
-    bulk_modulus: float = 3.0e8  # Pa
-    s4_field: float = 0.04  # T, along +y
-    s4_right_ux: float = 3.95e-3  # m, "x-direction on the right side", 8.2 % of the width
-    s4_top_uy: float = 2.77e-3  # m, "y direction on the top edge"
-    s4_nx: int = 6
-    s4_ny: int = 6
-    s5_field_max: float = 0.08  # T, the range of Fig. 7 (read off the figure)
-    mechanical_strain: float = 0.2  # top edge +20 % of the height
-    mechanical_poisson_ratio: float = -1.0  # S1, S2 at 20 %
-    s2_n: int = 10
-
-
-PAPER = PaperValues()
-
-
 def _readonly(a) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.flags.writeable = False
     return a
 
 
-def paper_material() -> rm.Material:
-    """The paper's soft material: mu = 3e5 Pa, K = 3e8 Pa."""
-    return rm.Material(shear_modulus=PAPER.shear_modulus, bulk_modulus=PAPER.bulk_modulus)
-
-
 def _check_choice(name: str, value, choices) -> str:
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
-    return value
+    return supports.check_choice(name, value, choices)
 
 
 # ---------------------------------------------------------------------------- networks
-def apply_roller(net: rm.Network, nodes, normal: str, variant: str = "symmetry") -> None:
-    """Roller on ``nodes``: fix the ``normal`` displacement ("x" or "y"); ``"symmetry"`` also rz."""
-    _check_choice("normal", normal, ("x", "y"))
-    _check_choice("roller", variant, ROLLER_VARIANTS)
-    comps = (normal, "rz") if variant == "symmetry" else (normal,)
-    for n in nodes:
-        net.fix(int(n), *comps)
-
-
 def planar_network(
     geometry: lt.LatticeGeometry,
     material: rm.Material | None = None,
@@ -129,42 +96,13 @@ def planar_network(
 ):
     """Planar network of a lattice with rollers; returns ``(network, node_sets)``.
 
-    Fixes ``z, rx, ry`` of every node, and puts rollers of variant ``roller`` on the sides in
-    ``rollers`` (normal x on left/right, y on bottom/top). See the module docstring.
+    The paper's material by default; see :func:`lattices.planar_problem`.
     """
-    _check_choice("roller", roller, ROLLER_VARIANTS)
     material = paper_material() if material is None else material
-    net, sets = lt.build_network(geometry, material, elements_per_strut=elements_per_strut,
-                                 magnetization=magnetization, rigid_end_length=rigid_end_length)
-    for n in range(net.n_nodes):
-        net.fix(n, "z", "rx", "ry")
-    for side in rollers:
-        _check_choice("roller side", side, lt.BOUNDARY_NAMES)
-        apply_roller(net, sets[side], "x" if side in ("left", "right") else "y", roller)
-    return net, sets
-
-
-@dataclass(frozen=True)
-class EdgeMeasures:
-    """Edge displacements of a planar lattice state (m); definitions in the module docstring."""
-
-    right_mean_ux: float
-    right_max_ux: float
-    top_mean_uy: float
-    top_max_uy: float
-    max_ux: float
-    max_uy: float
-
-
-def edge_measures(displacements: np.ndarray, node_sets) -> EdgeMeasures:
-    """:class:`EdgeMeasures` from node displacements (n_nodes, 3) m and the boundary sets."""
-    u = np.asarray(displacements)
-    r, t = node_sets["right"], node_sets["top"]
-    return EdgeMeasures(
-        right_mean_ux=float(u[r, 0].mean()), right_max_ux=float(u[r, 0].max()),
-        top_mean_uy=float(u[t, 1].mean()), top_max_uy=float(u[t, 1].max()),
-        max_ux=float(u[:, 0].max()), max_uy=float(u[:, 1].max()),
-    )
+    prob = lt.planar_problem(geometry, material, elements_per_strut=elements_per_strut,
+                             magnetization=magnetization, roller=roller, rollers=rollers,
+                             rigid_end_length=rigid_end_length)
+    return prob.network, dict(prob.node_sets)
 
 
 def follow_load_path(net: rm.Network, field, load_factors, magnetic_model: str = "continuum",
@@ -258,13 +196,11 @@ def mechanical_study(
         raise ValueError(f"max_strain must be positive and finite, got {max_strain!r}")
     cell = lt.paper_mechanical_cell(t=t) if cell is None else cell
     geo = lt.tile(cell, nx, ny)
-    net, sets = planar_network(geo, material, elements_per_strut=elements_per_strut,
-                               roller=roller)
+    material = paper_material() if material is None else material
+    prob = lt.planar_problem(geo, material, elements_per_strut=elements_per_strut,
+                             roller=roller, top_strain=max_strain)
+    net, sets = prob.network, dict(prob.node_sets)
     H, W = geo.height, geo.width
-    for n in sets["top"]:
-        net.prescribe(int(n), "y", max_strain * H)
-        if roller == "symmetry":
-            net.fix(int(n), "rz")
     lams = np.linspace(0.0, 1.0, n_points + 1)[1:]
     states, sol = follow_load_path(net, None, lams, "continuum", options, substeps=substeps)
     eps_y = np.array([lam * max_strain for lam, _ in states])
@@ -653,10 +589,10 @@ def poisson_limit(
     t = float(t_over_l) * l
     cell = lt.ReEntrant.from_degrees(h=h, l=l, alpha_deg=alpha_deg, t=t, depth=1.0e-3)
     geo = lt.tile(cell, nx, ny)
-    net, sets = planar_network(geo, material, elements_per_strut=elements_per_strut)
-    for n in sets["top"]:
-        net.prescribe(int(n), "y", applied_strain * geo.height)
-        net.fix(int(n), "rz")
+    material = paper_material() if material is None else material
+    prob = lt.planar_problem(geo, material, elements_per_strut=elements_per_strut,
+                             top_strain=applied_strain)
+    net, sets = prob.network, prob.node_sets
     for n in sets["right"]:
         net.fix(int(n), "rz")
     sol = rm.solve(net, None, steps=1)

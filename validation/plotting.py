@@ -1,4 +1,4 @@
-"""Pictures of the planar studies (matplotlib, Agg backend; files are written, nothing is shown).
+"""Pictures of the studies (matplotlib Figures outside pyplot: files are written, nothing is shown).
 
 * :func:`plot_lattice_state` -- undeformed and deformed lattice, struts drawn at their width t
   (one quadrilateral per element in data units, a disc of diameter t at every joint), coloured
@@ -17,20 +17,27 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["strut_polygons", "draw_struts", "plot_lattice_state", "plot_field_sweep",
-           "plot_width_scan", "plot_poisson_curve", "write_vtu", "COMPONENTS"]
+from .paper import PAPER
+
+__all__ = ["new_figure", "subplots", "strut_polygons", "draw_struts", "plot_lattice_state",
+           "plot_field_sweep", "plot_width_scan", "plot_poisson_curve", "write_vtu", "COMPONENTS"]
 
 COMPONENTS = ("x", "y", "magnitude")
 _MM = 1.0e3
 
 
-def _pyplot():
-    import matplotlib
+def new_figure(figsize=None):
+    """A :class:`matplotlib.figure.Figure` outside pyplot: no backend is chosen and no global
+    state is touched, so the caller's matplotlib set-up is left alone (save with savefig)."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    return Figure(figsize=figsize)
 
-    return plt
+
+def subplots(*args, figsize=None, **kwargs):
+    """``(figure, axes)`` like ``pyplot.subplots``, on :func:`new_figure`."""
+    fig = new_figure(figsize)
+    return fig, fig.subplots(*args, **kwargs)
 
 
 def _component(u: np.ndarray, component: str) -> np.ndarray:
@@ -113,16 +120,15 @@ def plot_lattice_state(solution, width: float, joints, path=None, *,
     -------
     Path (when ``path`` is given) or the matplotlib Figure.
     """
-    plt = _pyplot()
     for c in components:
         _component(np.zeros((1, 3)), c)  # validate
     net = solution.network
     X0 = net.reference_positions
     x = solution.positions
     u = solution.displacements
-    conn = solution.system.arrays["conn"]
+    conn = solution.system.elements.connectivity
     n_panels = len(components) + 1
-    fig, axes = plt.subplots(1, n_panels, figsize=(4.2 * n_panels, 4.0), squeeze=False)
+    fig, axes = subplots(1, n_panels, figsize=(4.2 * n_panels, 4.0), squeeze=False)
     axes = axes[0]
     draw_struts(axes[0], X0, conn, width, joints)
     axes[0].set_title("undeformed")
@@ -155,11 +161,9 @@ def plot_lattice_state(solution, width: float, joints, path=None, *,
 def _finish(fig, path):
     if path is None:
         return fig
-    plt = _pyplot()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
-    plt.close(fig)
     return path
 
 
@@ -170,12 +174,9 @@ def plot_field_sweep(sweeps, path=None, *, paper: bool = True, title: str = ""):
     paper : bool
         Mark the paper's S4 values at 0.04 T (right edge 3.95 mm, top edge 2.77 mm).
     """
-    from .planar import PAPER
-
-    plt = _pyplot()
     if not isinstance(sweeps, (list, tuple)):
         sweeps = [sweeps]
-    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    fig, ax = subplots(figsize=(5.5, 4.0))
     for k, s in enumerate(sweeps):
         c = f"C{k}"
         lab = f"{s.magnetic_model}, t = {s.t * _MM:.3g} mm"
@@ -195,12 +196,9 @@ def plot_field_sweep(sweeps, path=None, *, paper: bool = True, title: str = ""):
 
 def plot_width_scan(scans, path=None, *, target: float | None = None, calibrations=()):
     """S4 mean right-edge (solid) and top-edge (dashed) displacement (mm) against t (mm)."""
-    from .planar import PAPER
-
-    plt = _pyplot()
     if not isinstance(scans, (list, tuple)):
         scans = [scans]
-    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    fig, ax = subplots(figsize=(5.5, 4.0))
     for k, s in enumerate(scans):
         ax.plot(s.t_values * _MM, s.right_mean_ux * _MM, "o-", color=f"C{k}",
                 label=f"right edge u_x, {s.magnetic_model}")
@@ -227,12 +225,9 @@ def plot_width_scan(scans, path=None, *, target: float | None = None, calibratio
 
 def plot_poisson_curve(results, path=None):
     """Secant Poisson's ratio against applied strain for S1/S2 MechanicalResults."""
-    from .planar import PAPER
-
-    plt = _pyplot()
     if not isinstance(results, (list, tuple)):
         results = [results]
-    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    fig, ax = subplots(figsize=(5.5, 4.0))
     for r in results:
         ax.plot(np.r_[0.0, r.applied_strain] * 100,
                 np.r_[np.nan, r.poisson_ratio], "o-",

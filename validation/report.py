@@ -18,46 +18,54 @@ import datetime as _dt
 import html
 import math
 import platform
-import re
 import subprocess
 import time
 import traceback
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from markdown_it import MarkdownIt
 
-__all__ = ["run_validation", "markdown_to_html", "code_version"]
+from . import cylinder as cy
+from . import planar as pl
+from . import s7
+from . import unit_cell as uc
+from .paper import PAPER, PAPER_S3, PAPER_S6
+from .plotting import subplots
+
+__all__ = ["run_validation", "ValidationReport", "markdown_to_html", "code_version"]
 
 THRESHOLD = 0.05  # differences above this (relative) are discussed
 
 
 # ---------------------------------------------------------------------------- helpers
-def code_version() -> dict:
-    """rodmag version (``rodmag.__version__`` or the installed distribution) and git HEAD."""
+def _git(args, cwd) -> str | None:
+    try:
+        r = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 else None
+
+
+def code_version(cwd=None) -> dict:
+    """rodmag version (package metadata) and the git commit of the checkout the report is run
+    from: the working directory's (``cwd``, default the current one), else the package's."""
+    from importlib.metadata import PackageNotFoundError, version
+
     out = {}
     try:
-        import rodmag
-
-        v = getattr(rodmag, "__version__", None)
-        if v is None:
-            from importlib.metadata import version
-
-            v = version("rodmag")
-        out["rodmag"] = str(v)
-    except Exception as exc:  # noqa: BLE001 - a report must still be written
-        out["rodmag"] = f"unknown ({exc.__class__.__name__})"
-    try:
-        root = Path(__file__).resolve().parent.parent
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                              text=True, timeout=10)
-        out["git"] = head.stdout.strip() if head.returncode == 0 else "not a git checkout"
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=root, capture_output=True,
-                               text=True, timeout=10)
-        if dirty.returncode == 0 and dirty.stdout.strip():
-            out["git"] += " (working tree has uncommitted changes)"
-    except Exception:  # noqa: BLE001
-        out["git"] = "git not available"
+        out["rodmag"] = version("rodmag")
+    except PackageNotFoundError:
+        out["rodmag"] = "not installed"
+    out["git"] = "not a git checkout"
+    for root in (Path.cwd() if cwd is None else Path(cwd), Path(__file__).resolve().parent):
+        head = _git(["rev-parse", "HEAD"], root)
+        if head:
+            dirty = _git(["status", "--porcelain", "--untracked-files=no"], root)
+            out["git"] = head + (" (working tree has uncommitted changes)" if dirty else "")
+            out["checkout"] = _git(["rev-parse", "--show-toplevel"], root) or str(root)
+            break
     import numpy
     import scipy
 
@@ -95,13 +103,6 @@ def _table(header, rows) -> list[str]:
     return lines
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 class _Report:
@@ -111,6 +112,7 @@ class _Report:
         self.differences: list[tuple[str, float, str]] = []  # (what, rel diff, explanation key)
         self.targets: list[tuple[str, str, str, str]] = []
         self.timings: list[tuple[str, float]] = []
+        self.failures: list[tuple[str, str]] = []  # (section, error): findings, exit non-zero
 
     def add(self, *lines):
         self.lines.extend(lines)
@@ -118,7 +120,6 @@ class _Report:
     def figure(self, fig, name, caption):
         path = self.out / name
         fig.savefig(path, dpi=110, bbox_inches="tight")
-        _pyplot().close(fig)
         self.add(f"![{caption}]({name})", "", f"*{caption}*", "")
 
     def note_difference(self, what, rel, key):
@@ -129,16 +130,15 @@ class _Report:
         t0 = time.perf_counter()
         try:
             func(self, *args)
-        except Exception as exc:  # noqa: BLE001 - one failing study must not lose the report
-            self.add(f"**{title}: not available** ({exc.__class__.__name__}: {exc})", "",
+        except Exception as exc:  # noqa: BLE001 - a failing study is a finding of the report
+            self.failures.append((title, f"{exc.__class__.__name__}: {exc}"))
+            self.add(f"**{title}: FAILED** ({exc.__class__.__name__}: {exc})", "",
                      "```", traceback.format_exc(limit=3).strip(), "```", "")
         self.timings.append((title, time.perf_counter() - t0))
 
 
 # ---------------------------------------------------------------------------- S7
 def _s7_params(quick: bool, material=None):
-    from . import s7
-
     p = s7.S7Parameters(material=material or s7.ZHAO_2019)
     if quick:
         p = replace(p, fem_divisions=(8, 3, 1), n_fields=2, rod_elements=16,
@@ -147,8 +147,6 @@ def _s7_params(quick: bool, material=None):
 
 
 def _s7_section(rep: _Report, quick: bool):
-    from . import s7
-
     p = _s7_params(quick)
     rep.add("## S7: the four magnetized cantilevers (seed Sec. 4)", "",
             "Beam 15 x 5 x 1.5 mm along x, clamped at x = 0, uniform B along +z (the 1.5 mm "
@@ -178,8 +176,7 @@ def _s7_section(rep: _Report, quick: bool):
 
 
 def _s7_plots(rep, results, stem, title):
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig, axes = subplots(1, 3, figsize=(15, 4.2))
     styles = {"fem": ("k", "o", "-"), "fem_encastre": ("0.5", "s", "--"),
               "rod_continuum": ("C0", "", "-"), "rod_rotation": ("C1", "", "--"),
               "elastica": ("C2", "", ":")}
@@ -265,8 +262,6 @@ def _s7_signs(rep, results):
 
 # ---------------------------------------------------------------------------- convergence
 def _convergence_section(rep: _Report, quick: bool):
-    from . import s7
-
     p = _s7_params(quick)
     rep.add("## Mesh convergence", "")
     rod_b = s7.rod_convergence(p, "bend_up", elements=(2, 4, 8, 16) if quick else
@@ -276,8 +271,7 @@ def _convergence_section(rep: _Report, quick: bool):
     meshes = ((4, 2, 1), (6, 2, 1), (8, 3, 1)) if quick else \
         ((4, 2, 1), (8, 3, 1), (12, 4, 2), (16, 6, 2), (24, 8, 2))
     fem_b = s7.fem_convergence(p, "bend_up", meshes=meshes)
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axes = subplots(1, 2, figsize=(11, 4))
     for c, lab in ((rod_b, "bending"), (rod_t, "twist")):
         axes[0].loglog(c.sizes, c.errors, "o-", label=f"{lab}: rate {c.rate:.2f}")
     axes[0].set(xlabel="rod elements", ylabel="relative error of the tip angle",
@@ -310,8 +304,6 @@ def _convergence_section(rep: _Report, quick: bool):
 
 # ---------------------------------------------------------------------------- unit cell
 def _unit_cell_section(rep: _Report, quick: bool):
-    from . import unit_cell as uc
-
     rep.add("## The unit cell: rod network against continuum (S1 and S4 cells)", "",
             "Same lattice geometry in both models (`lattices.tile(cell, 1, 1)`; the continuum "
             "mesh voxelises `lattices.lattice_polygon`). Boundary conditions, the plane-stress "
@@ -372,8 +364,7 @@ def _unit_cell_section(rep: _Report, quick: bool):
 
 
 def _unit_cell_plot(rep, out):
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    fig, axes = subplots(1, 2, figsize=(12, 4))
     for ax, kind in zip(axes, ("mechanical", "magnetic"), strict=True):
         sel = [(w, r) for w, r in out if r.params.kind == kind]
         labels, series = [], {"rod": [], "rod + rigid": [], "FEM": []}
@@ -395,8 +386,6 @@ def _unit_cell_plot(rep, out):
 
 
 def _speed_section(rep, quick):
-    from . import unit_cell as uc
-
     t = uc.WIDTHS["magnetic"]["stocky"]
     p = uc.UnitCellParameters(kind="magnetic", t=t, rigid_joints=True)
     if quick:
@@ -430,8 +419,7 @@ def _speed_section(rep, quick):
     rep.targets.append(("rod >= 1000x faster than the continuum at matched accuracy (unit cell)",
                         f"{ratio:.0f}x", ">= 1000x", "met" if ratio >= 1000 else
                         f"missed (x{1000 / ratio:.1f} short)"))
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axes = subplots(1, 2, figsize=(11, 4))
     axes[0].loglog(conv.rod_elements, np.maximum(conv.rod_errors, 1e-16), "o-", label="rod")
     axes[0].set(xlabel="elements per strut", ylabel="relative error", title="rod, S4 cell")
     axes[0].grid(alpha=0.3, which="both")
@@ -457,11 +445,9 @@ def _paper_section(rep: _Report, quick: bool):
     rows = []
     e = 4 if quick else 8
     try:
-        import validation.planar as pl
-
         s1 = pl.s1_unit_cell(elements_per_strut=e, n_points=2 if quick else 10)
         rows.append(("S1", "Poisson's ratio at 20 %", _f(s1.final_poisson_ratio),
-                     _f(pl.PAPER.mechanical_poisson_ratio), f"t = {s1.t * 1e3:g} mm",
+                     _f(PAPER.mechanical_poisson_ratio), f"t = {s1.t * 1e3:g} mm",
                      _pct(_rel(s1.final_poisson_ratio, -1.0))))
         rep.note_difference("S1 (planar rod study) vs paper", _rel(s1.final_poisson_ratio, -1.0),
                             "paper_t")
@@ -471,8 +457,8 @@ def _paper_section(rep: _Report, quick: bool):
                                                                    -1.0))))
         rep.note_difference("S2 vs paper", _rel(s2.final_poisson_ratio, -1.0), "paper_t")
         s4 = pl.s4_magnetic(elements_per_strut=e)
-        for q, v, pv in (("right edge u_x (mm)", s4.right_mean_ux, pl.PAPER.s4_right_ux),
-                         ("top edge u_y (mm)", s4.top_mean_uy, pl.PAPER.s4_top_uy)):
+        for q, v, pv in (("right edge u_x (mm)", s4.right_mean_ux, PAPER.s4_right_ux),
+                         ("top edge u_y (mm)", s4.top_mean_uy, PAPER.s4_top_uy)):
             rows.append(("S4", q, _f(1e3 * v), _f(1e3 * pv), f"t = {s4.t * 1e3:g} mm",
                          _pct(_rel(v, pv))))
             rep.note_difference(f"S4 {q} vs paper", _rel(v, pv), "paper_t")
@@ -484,21 +470,19 @@ def _paper_section(rep: _Report, quick: bool):
         rows.append(("S1, S2, S4, S5", f"not available ({exc.__class__.__name__}: {exc})", "",
                      "", "", ""))
     try:
-        import validation.cylinder as cy
-
         s3 = cy.s3(elements=2 if quick else 8, steps=4 if quick else 10)
         r3 = 100 * s3.mean_radius_change[-1] / s3.radius
         rows.append(("S3", "radius change at 20 % axial (%)", _f(r3),
-                     _f(cy.PAPER_S3["radius_change_percent"]), "10 x 10 cylinder",
+                     _f(PAPER_S3["radius_change_percent"]), "10 x 10 cylinder",
                      _pct(_rel(r3, 20.0))))
         rep.note_difference("S3 radius change vs paper", _rel(r3, 20.0), "paper_s3")
         s6 = cy.s6(elements=2 if quick else 8, steps=2 if quick else 4)
         r6 = 1e3 * s6.mean_radius_change[-1]
         a6 = 100 * s6.axial_strain[-1]
-        rows.append(("S6", "radius change (mm)", _f(r6), _f(cy.PAPER_S6["radius_change_mm"]),
+        rows.append(("S6", "radius change (mm)", _f(r6), _f(PAPER_S6["radius_change_mm"]),
                      "6 x 6 cylinder, lattice (paper: homogenised shell)",
                      _pct(_rel(r6, 1.1))))
-        rows.append(("S6", "axial change (%)", _f(a6), _f(cy.PAPER_S6["axial_change_percent"]),
+        rows.append(("S6", "axial change (%)", _f(a6), _f(PAPER_S6["axial_change_percent"]),
                      "", _pct(_rel(a6, 5.8))))
         rep.note_difference("S6 radius change vs paper", _rel(r6, 1.1), "paper_s6")
         rep.note_difference("S6 axial change vs paper", _rel(a6, 5.8), "paper_s6")
@@ -626,72 +610,35 @@ def _targets(rep: _Report) -> list[str]:
 
 # ---------------------------------------------------------------------------- HTML
 def markdown_to_html(md: str, title: str = "rodmag validation report") -> str:
-    """The Markdown subset used here (headings, tables, images, lists, bold/italic/code,
-    fenced code) as a standalone HTML page."""
-    def inline(s):
-        s = html.escape(s, quote=False)
-        s = re.sub(r"!\[([^\]]*)\]\(([^)]+)\)", r'<img src="\2" alt="\1" style="max-width:100%">',
-                   s)
-        s = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
-        s = re.sub(r"(?<![\w*])\*([^*]+)\*(?![\w*])", r"<i>\1</i>", s)
-        s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
-        return s
-
-    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
-           "<style>body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
-           "table{border-collapse:collapse;font-size:90%;margin:0.5em 0}"
-           "td,th{border:1px solid #bbb;padding:2px 6px}th{background:#eee}"
-           "code{background:#f4f4f4}</style></head><body>"]
-    lines = md.splitlines()
-    i = 0
-    while i < len(lines):
-        ln = lines[i]
-        if ln.startswith("```"):
-            j = i + 1
-            block = []
-            while j < len(lines) and not lines[j].startswith("```"):
-                block.append(lines[j])
-                j += 1
-            out.append("<pre>" + html.escape("\n".join(block)) + "</pre>")
-            i = j + 1
-            continue
-        m = re.match(r"^(#{1,6}) (.*)", ln)
-        if m:
-            n = len(m.group(1))
-            out.append(f"<h{n}>{inline(m.group(2))}</h{n}>")
-        elif ln.startswith("|"):
-            rows = []
-            while i < len(lines) and lines[i].startswith("|"):
-                rows.append(lines[i])
-                i += 1
-            out.append("<table>")
-            for k, r in enumerate(rows):
-                if k == 1 and re.match(r"^\|(\s*-+\s*\|)+$", r):
-                    continue
-                cells = [c.strip() for c in r.strip().strip("|").split("|")]
-                tag = "th" if k == 0 else "td"
-                out.append("<tr>" + "".join(f"<{tag}>{inline(c)}</{tag}>" for c in cells) +
-                           "</tr>")
-            out.append("</table>")
-            continue
-        elif ln.startswith("- "):
-            out.append("<ul>")
-            while i < len(lines) and lines[i].startswith("- "):
-                out.append(f"<li>{inline(lines[i][2:])}</li>")
-                i += 1
-            out.append("</ul>")
-            continue
-        elif ln.strip():
-            out.append(f"<p>{inline(ln)}</p>")
-        i += 1
-    out.append("</body></html>")
-    return "\n".join(out)
+    """Markdown (CommonMark with tables, rendered by markdown-it-py) as a standalone HTML page."""
+    body = MarkdownIt("commonmark").enable("table").render(md)
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+            "</title><style>body{font-family:sans-serif;max-width:1200px;margin:auto;"
+            "padding:1em}table{border-collapse:collapse;font-size:90%;margin:0.5em 0}"
+            "td,th{border:1px solid #bbb;padding:2px 6px}th{background:#eee}"
+            "img{max-width:100%}code{background:#f4f4f4}</style></head><body>\n"
+            f"{body}</body></html>\n")
 
 
 # ---------------------------------------------------------------------------- entry point
-def run_validation(out_dir, quick: bool = False) -> Path:
+@dataclass(frozen=True)
+class ValidationReport:
+    """What :func:`run_validation` wrote: ``path`` (report.md), ``html`` (report.html) and the
+    studies that failed (``failures``: (section, error) pairs; they are findings in the report
+    and make ``rodmag validate`` exit non-zero)."""
+
+    path: Path
+    html: Path
+    failures: tuple = ()
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+def run_validation(out_dir, quick: bool = False) -> ValidationReport:
     """Run every validation study and write ``out_dir/report.md`` and ``out_dir/report.html``
-    with PNG figures beside them. Returns the path of report.md."""
+    with PNG figures beside them."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -717,6 +664,10 @@ def run_validation(out_dir, quick: bool = False) -> Path:
             "of `validation.unit_cell.UnitCellParameters`, `validation.planar` and "
             "`validation.cylinder`; rerun with `rodmag validate --out DIR"
             f"{' --quick' if quick else ''}` at the commit above.", "")
+    if body.failures:
+        rep.add("## Studies that failed", "", "These are findings, not omissions: "
+                "`rodmag validate` exits non-zero.", "")
+        rep.add(*_table(["section", "error"], body.failures))
     rep.add(*targets_block)
     rep.add(*body.lines)
     rep.add("## Wall time of each section", "")
@@ -724,4 +675,4 @@ def run_validation(out_dir, quick: bool = False) -> Path:
     md = "\n".join(rep.lines) + "\n"
     (out / "report.md").write_text(md)
     (out / "report.html").write_text(markdown_to_html(md))
-    return out / "report.md"
+    return ValidationReport(out / "report.md", out / "report.html", tuple(body.failures))

@@ -54,17 +54,19 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 import lattices as lt
 import rodmag as rm
+from validation import planar
+from validation import plotting as pl
+from validation.cylinder import plot_cylinder_result
+from validation.paper import PAPER
 
-from . import planar
-from . import plotting as pl
+from .schema import Key, coerce
 
-__all__ = ["SCHEMA", "load_case", "run_case", "demo", "CaseSpec", "FAMILIES", "PRESETS",
+__all__ = ["SCHEMA", "load_case", "run_case", "CaseSpec", "FAMILIES", "PRESETS",
            "PATTERNS", "LOAD_TYPES"]
 
 FAMILIES = {"re-entrant": lt.ReEntrant, "hexagonal": lt.Hexagonal,
@@ -77,142 +79,73 @@ PATTERNS = ("paper", "uniform", "axial", "none")
 LOAD_TYPES = ("field", "strain")
 
 
-@dataclass(frozen=True)
-class _Key:
-    kind: str  # "number", "int", "bool", "str", "vec3", "list_str", "number_or_joint"
-    default: Any = None
-    choices: tuple | None = None
-    doc: str = ""
-
-
 _N, _I, _B, _S, _V, _L = "number", "int", "bool", "str", "vec3", "list_str"
 
-#: table -> key -> (type, default, choices, meaning). "" is the top level.
-SCHEMA: dict[str, dict[str, _Key]] = {
+#: table -> key -> :class:`rodmag.app.schema.Key` (type, default, unit, choices, meaning).
+#: "" is the top level.
+SCHEMA: dict[str, dict[str, Key]] = {
     "": {
-        "name": _Key(_S, "case", doc="case name"),
-        "description": _Key(_S, "", doc="free text"),
+        "name": Key(_S, "case", doc="case name"),
+        "description": Key(_S, "", doc="free text"),
     },
     "lattice": {
-        "family": _Key(_S, "re-entrant", tuple(FAMILIES), "unit-cell family"),
-        "preset": _Key(_S, "paper_magnetic", tuple(PRESETS), "default h, l, alpha, depth"),
-        "h": _Key(_N, None, doc="horizontal rib length, m"),
-        "l": _Key(_N, None, doc="inclined rib length, m"),
-        "alpha": _Key(_N, None, doc="rib angle to the horizontal, rad"),
-        "alpha_deg": _Key(_N, None, doc="rib angle to the horizontal, deg"),
-        "t": _Key(_N, planar.DEFAULT_T_MAGNETIC, doc="strut width, m"),
-        "depth": _Key(_N, None, doc="out-of-plane depth, m"),
-        "nx": _Key(_I, 6, doc="cells along x"),
-        "ny": _Key(_I, 6, doc="cells along y"),
-        "placement": _Key(_S, "default", tuple(lt.PLACEMENTS), "box placement in the tiling"),
-        "elements_per_strut": _Key(_I, 8, doc="elements per rib"),
-        "rigid_end_length": _Key("number_or_joint", 0.0, doc="rigid end zones, m or 'joint'"),
-        "wrap": _Key(_B, False, doc="wrap onto a cylinder (nx cells around, ny along, axis z)"),
+        "family": Key(_S, "re-entrant", choices=tuple(FAMILIES), doc="unit-cell family"),
+        "preset": Key(_S, "paper_magnetic", choices=tuple(PRESETS),
+                      doc="default h, l, alpha, depth"),
+        "h": Key(_N, None, "m", doc="horizontal rib length"),
+        "l": Key(_N, None, "m", doc="inclined rib length"),
+        "alpha": Key(_N, None, "rad", doc="rib angle to the horizontal"),
+        "alpha_deg": Key(_N, None, "deg", doc="rib angle to the horizontal"),
+        "t": Key(_N, planar.DEFAULT_T_MAGNETIC, "m", doc="strut width"),
+        "depth": Key(_N, None, "m", doc="out-of-plane depth"),
+        "nx": Key(_I, 6, doc="cells along x", minimum=1),
+        "ny": Key(_I, 6, doc="cells along y", minimum=1),
+        "placement": Key(_S, "default", choices=tuple(lt.PLACEMENTS),
+                         doc="box placement in the tiling"),
+        "elements_per_strut": Key(_I, 8, doc="elements per rib", minimum=1),
+        "rigid_end_length": Key("number_or_joint", 0.0, "m", doc="rigid end zones or 'joint'"),
+        "wrap": Key(_B, False, doc="wrap onto a cylinder (nx cells around, ny along, axis z)"),
     },
     "material": {
-        "shear_modulus": _Key(_N, planar.PAPER.shear_modulus, doc="mu, Pa"),
-        "bulk_modulus": _Key(_N, planar.PAPER.bulk_modulus, doc="K, Pa"),
+        "shear_modulus": Key(_N, PAPER.shear_modulus, "Pa", doc="mu"),
+        "bulk_modulus": Key(_N, PAPER.bulk_modulus, "Pa", doc="K"),
     },
     "magnetization": {
-        "pattern": _Key(_S, "paper", PATTERNS, "residual magnetization pattern"),
-        "inclined_up": _Key(_V, lt.PAPER_M_INCLINED_UP, doc="paper: M of '/' ribs, A/m"),
-        "inclined_down": _Key(_V, lt.PAPER_M_INCLINED_DOWN, doc="paper: M of '\\' ribs, A/m"),
-        "horizontal": _Key(_V, (0.0, 0.0, 0.0), doc="paper: M of horizontal ribs, A/m"),
-        "vector": _Key(_V, None, doc="uniform: M of every rib, A/m"),
-        "magnitude": _Key(_N, None, doc="axial: |M| along the ribs, A/m"),
-        "kinds": _Key(_L, ("inclined_up", "inclined_down"), lt.RIB_KINDS,
-                      "axial: magnetized rib kinds"),
+        "pattern": Key(_S, "paper", choices=PATTERNS, doc="residual magnetization pattern"),
+        "inclined_up": Key(_V, lt.PAPER_M_INCLINED_UP, "A/m", doc="paper: M of '/' ribs"),
+        "inclined_down": Key(_V, lt.PAPER_M_INCLINED_DOWN, "A/m", doc="paper: M of '\\' ribs"),
+        "horizontal": Key(_V, (0.0, 0.0, 0.0), "A/m", doc="paper: M of horizontal ribs"),
+        "vector": Key(_V, None, "A/m", doc="uniform: M of every rib"),
+        "magnitude": Key(_N, None, "A/m", doc="axial: |M| along the ribs"),
+        "kinds": Key(_L, ("inclined_up", "inclined_down"), choices=lt.RIB_KINDS,
+                     doc="axial: magnetized rib kinds"),
     },
     "boundary": {
-        "roller": _Key(_S, "symmetry", planar.ROLLER_VARIANTS, "roller variant"),
-        "sides": _Key(_L, ("left", "bottom"), lt.BOUNDARY_NAMES, "sides on rollers"),
+        "roller": Key(_S, "symmetry", choices=lt.ROLLER_VARIANTS, doc="roller variant"),
+        "sides": Key(_L, ("left", "bottom"), choices=lt.BOUNDARY_NAMES, doc="sides on rollers"),
     },
     "load": {
-        "type": _Key(_S, "field", LOAD_TYPES, "magnetic field or applied vertical strain"),
-        "B": _Key(_V, (0.0, planar.PAPER.s4_field, 0.0), doc="uniform field, T"),
-        "strain": _Key(_N, planar.PAPER.mechanical_strain,
-                       doc="top-edge u_y / H (cylinder: top-ring u_z / length)"),
-        "steps": _Key(_I, 1, doc="equal load increments (each recorded)"),
-        "magnetic_model": _Key(_S, "continuum", planar.MAGNETIC_MODELS, "magnetic energy"),
+        "type": Key(_S, "field", choices=LOAD_TYPES,
+                    doc="magnetic field or applied vertical strain"),
+        "B": Key(_V, (0.0, PAPER.s4_field, 0.0), "T", doc="uniform field"),
+        "strain": Key(_N, PAPER.mechanical_strain,
+                      doc="top-edge u_y / H (cylinder: top-ring u_z / length)"),
+        "steps": Key(_I, 1, doc="equal load increments (each recorded)", minimum=1),
+        "magnetic_model": Key(_S, "continuum", choices=planar.MAGNETIC_MODELS,
+                              doc="magnetic energy"),
     },
     "solver": {
-        "rtol": _Key(_N, 1e-9, doc="Newton relative tolerance"),
-        "max_iterations": _Key(_I, 30, doc="Newton iterations per increment"),
-        "max_step_cuts": _Key(_I, 10, doc="halvings of a failed increment"),
+        "rtol": Key(_N, 1e-9, doc="Newton relative tolerance"),
+        "max_iterations": Key(_I, 30, doc="Newton iterations per increment", minimum=1),
+        "max_step_cuts": Key(_I, 10, doc="halvings of a failed increment", minimum=0),
     },
     "output": {
-        "png": _Key(_B, True, doc="write lattice.png (and curve.png)"),
-        "vtu": _Key(_B, True, doc="write result.vtu"),
-        "components": _Key(_L, ("x", "y"), pl.COMPONENTS, "coloured displacement components"),
+        "png": Key(_B, True, doc="write lattice.png (and curve.png)"),
+        "vtu": Key(_B, True, doc="write result.vtu"),
+        "components": Key(_L, ("x", "y"), choices=pl.COMPONENTS,
+                          doc="coloured displacement components"),
     },
 }
-
-_TYPE_WORDS = {
-    _N: "a number", _I: "an integer", _B: "a boolean (true/false)", _S: "a string",
-    _V: "an array of 3 numbers", _L: "an array of strings",
-    "number_or_joint": "a number (m) or the string 'joint'",
-}
-
-
-def _where(table: str, key: str) -> str:
-    return f"{table}.{key}" if table else key
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _coerce(table: str, key: str, spec: _Key, value):
-    where = _where(table, key)
-    unit = f" ({spec.doc})" if spec.doc else ""
-
-    def bad():
-        return ValueError(f"{where}: expected {_TYPE_WORDS[spec.kind]}{unit}, got "
-                          f"{type(value).__name__} {value!r}")
-
-    if spec.kind == _N:
-        if not _is_number(value):
-            raise bad()
-        out = float(value)
-        if not math.isfinite(out):
-            raise ValueError(f"{where}: must be finite{unit}, got {value!r}")
-    elif spec.kind == "number_or_joint":
-        if value == "joint":
-            out = value
-        elif _is_number(value):
-            out = float(value)
-        else:
-            raise bad()
-    elif spec.kind == _I:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad()
-        out = int(value)
-    elif spec.kind == _B:
-        if not isinstance(value, bool):
-            raise bad()
-        out = value
-    elif spec.kind == _S:
-        if not isinstance(value, str):
-            raise bad()
-        out = value
-    elif spec.kind == _V:
-        if not (isinstance(value, (list, tuple)) and len(value) == 3
-                and all(_is_number(v) for v in value)):
-            raise bad()
-        out = tuple(float(v) for v in value)
-    elif spec.kind == _L:
-        if not (isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)):
-            raise bad()
-        out = tuple(value)
-    else:  # pragma: no cover - schema invariant
-        raise AssertionError(spec.kind)
-    if spec.choices is not None:
-        items = out if spec.kind == _L else (out,)
-        for item in items:
-            if item not in spec.choices:
-                raise ValueError(f"{where}: {item!r} is not a valid choice; valid choices: "
-                                 + ", ".join(repr(c) for c in spec.choices))
-    return out
 
 
 def _validate(raw: dict) -> dict:
@@ -222,7 +155,7 @@ def _validate(raw: dict) -> dict:
     out: dict[str, dict] = {t: {} for t in SCHEMA}
     for key, value in raw.items():
         if key in SCHEMA[""]:
-            out[""][key] = _coerce("", key, SCHEMA[""][key], value)
+            out[""][key] = coerce(key, SCHEMA[""][key], value)
         elif key in SCHEMA:
             if not isinstance(value, dict):
                 raise ValueError(f"[{key}] must be a table, got {type(value).__name__} {value!r}")
@@ -230,7 +163,7 @@ def _validate(raw: dict) -> dict:
                 if k not in SCHEMA[key]:
                     raise ValueError(f"unknown key '{key}.{k}'; valid keys in [{key}]: "
                                      + ", ".join(SCHEMA[key]))
-                out[key][k] = _coerce(key, k, SCHEMA[key][k], v)
+                out[key][k] = coerce(f"{key}.{k}", SCHEMA[key][k], v)
         else:
             raise ValueError(f"unknown key or table '{key}' at the top level; valid tables: "
                              + ", ".join(tables) + "; valid keys: " + ", ".join(SCHEMA[""]))
@@ -356,21 +289,17 @@ def run_case(path_or_dict, out_dir) -> dict:
     lat, bnd, load = cfg["lattice"], cfg["boundary"], cfg["load"]
     cell = spec.cell()
     geo = lt.tile(cell, lat["nx"], lat["ny"], placement=lat["placement"])
-    net, sets = planar.planar_network(
+    by_field = load["type"] == "field"
+    prob = lt.planar_problem(
         geo, spec.material(), elements_per_strut=lat["elements_per_strut"],
         magnetization=spec.magnetization(), roller=bnd["roller"], rollers=bnd["sides"],
-        rigid_end_length=lat["rigid_end_length"])
+        rigid_end_length=lat["rigid_end_length"], field=load["B"] if by_field else None,
+        top_strain=None if by_field else load["strain"])
+    net, sets, field = prob.network, prob.node_sets, prob.field
     steps = load["steps"]
     lams = np.linspace(0.0, 1.0, steps + 1)
-    if load["type"] == "field":
-        field = rm.UniformField(load["B"])
-    else:
-        field = None
+    if not by_field:
         lams = lams[1:]
-        for n in sets["top"]:
-            net.prescribe(int(n), "y", load["strain"] * geo.height)
-            if bnd["roller"] == "symmetry":
-                net.fix(int(n), "rz")
     try:
         states, sol = planar.follow_load_path(net, field, lams, load["magnetic_model"],
                                               spec.options())
@@ -379,7 +308,7 @@ def run_case(path_or_dict, out_dir) -> dict:
                          "add sides to boundary.sides") from None
     curve = []
     for lam, u in states:
-        m = planar.edge_measures(u, sets)
+        m = lt.edge_measures(u, sets)
         row = dict(load_factor=lam, right_mean_ux=m.right_mean_ux, right_max_ux=m.right_max_ux,
                    top_mean_uy=m.top_mean_uy, top_max_uy=m.top_max_uy, max_ux=m.max_ux,
                    max_uy=m.max_uy)
@@ -440,31 +369,23 @@ def _write_summary(spec, geometry: dict, sol, definitions: dict, curve: list, fi
 
 def _run_cylinder_case(spec, out: Path) -> dict:
     """A wrapped lattice: the bottom ring clamped; a field, or the top ring moved along z."""
-    from lattices.cylinder import build_cylinder_network, cylinder, cylinder_measures
-
-    from .cylinder import plot_cylinder_result
-
     cfg = spec.config
     lat, load = cfg["lattice"], cfg["load"]
     if lat["rigid_end_length"] not in (0, 0.0):
         raise ValueError("lattice.rigid_end_length is not supported with lattice.wrap = true")
     cell = spec.cell()
-    geom = cylinder(cell, lat["nx"], lat["ny"], placement=lat["placement"])
-    net, sets = build_cylinder_network(geom, spec.material(), lat["elements_per_strut"],
-                                       spec.magnetization())
-    for n in sets["bottom_ring"]:
-        net.fix(int(n))
-    field = None
-    if load["type"] == "field":
-        field = rm.UniformField(load["B"])
-    else:
-        for n in sets["top_ring"]:
-            net.prescribe(int(n), "z", load["strain"] * geom.length)
-    sol = rm.solve(net, field, steps=load["steps"], magnetic_model=load["magnetic_model"],
-                   options=spec.options(), history=True)
+    geom = lt.cylinder(cell, lat["nx"], lat["ny"], placement=lat["placement"])
+    by_field = load["type"] == "field"
+    prob = lt.cylinder_problem(geom, spec.material(), elements_per_strut=lat["elements_per_strut"],
+                               magnetization=spec.magnetization(),
+                               field=load["B"] if by_field else None,
+                               axial_strain=None if by_field else load["strain"])
+    net, field = prob.network, prob.field
+    sol = prob.solve(steps=load["steps"], magnetic_model=load["magnetic_model"],
+                     options=spec.options(), history=True)
     curve = []
     for lam, x, _ in sol.history:
-        m = cylinder_measures(x, geom, sets["nodes"])
+        m = prob.measure(x)
         row = dict(load_factor=lam, mean_radius_change=m.mean_radius_change,
                    max_radius_change=m.max_radius_change,
                    relative_radius_change=m.mean_radius_change / geom.radius,
@@ -515,70 +436,3 @@ def _curve_png(spec, cell, geo, sol, curve, path):
         message=sol.message, newton_iterations=sol.total_iterations, wall_time=sol.wall_time,
         solution=sol, geometry=geo, node_sets={})
     return pl.plot_poisson_curve(mech, path)
-
-
-# ---------------------------------------------------------------------------- demo
-def _diff(model: float, paper: float) -> str:
-    d = model - paper
-    return f"{d:+.3f} ({100.0 * d / paper:+.0f} %)"
-
-
-def demo(out_dir, *, t: float | None = None, calibrate: bool = False,
-         magnetic_model: str = "continuum", elements_per_strut: int = 8):
-    """Run S4 (the paper's 6 x 6 magnetic array at 0.04 T) and compare with the paper.
-
-    The strut width is ``t`` if given; else, with ``calibrate=True``, the width found by
-    :func:`validation.planar.calibrate_width` when a root exists; else
-    :data:`validation.planar.DEFAULT_T_MAGNETIC` (1 mm). Writes ``s4.png`` (undeformed and
-    deformed lattice coloured by u_x and u_y, as the paper's Fig. 6) and ``s4.vtu`` into
-    ``out_dir``.
-
-    Returns
-    -------
-    rows : list of (quantity, paper value, this model, difference), all str (mm unless named)
-    png_path : Path
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    note = "given"
-    if t is None:
-        t, note = planar.DEFAULT_T_MAGNETIC, "default, not in the paper"
-        if calibrate:
-            cal = planar.calibrate_width(magnetic_model=magnetic_model,
-                                         elements_per_strut=elements_per_strut,
-                                         predict_sweep=False)
-            if cal.found:
-                t, note = cal.t, "calibrated to the right edge"
-            else:
-                note = "default: no width reproduces 3.95 mm"
-    r = planar.s4_magnetic(t, magnetic_model=magnetic_model,
-                           elements_per_strut=elements_per_strut)
-    m = r.measures
-    P = planar.PAPER
-    mm = 1e3
-    W, H = r.geometry.width, r.geometry.height
-    rows = [
-        ("strut width t (mm)", "not given", f"{t * mm:.3f} ({note})", ""),
-        ("magnetic model", "-", magnetic_model, ""),
-        ("right edge u_x, mean (mm)", f"{P.s4_right_ux * mm:.2f}", f"{m.right_mean_ux * mm:.3f}",
-         _diff(m.right_mean_ux * mm, P.s4_right_ux * mm)),
-        ("right edge u_x, max (mm)", f"{P.s4_right_ux * mm:.2f}", f"{m.right_max_ux * mm:.3f}",
-         _diff(m.right_max_ux * mm, P.s4_right_ux * mm)),
-        ("right edge u_x / width (%)", "8.2", f"{100 * m.right_mean_ux / W:.2f}",
-         _diff(100 * m.right_mean_ux / W, 100 * P.s4_right_ux / W)),
-        ("top edge u_y, mean (mm)", f"{P.s4_top_uy * mm:.2f}", f"{m.top_mean_uy * mm:.3f}",
-         _diff(m.top_mean_uy * mm, P.s4_top_uy * mm)),
-        ("top edge u_y, max (mm)", f"{P.s4_top_uy * mm:.2f}", f"{m.top_max_uy * mm:.3f}",
-         _diff(m.top_max_uy * mm, P.s4_top_uy * mm)),
-        ("top edge u_y / height (%)", f"{100 * P.s4_top_uy / H:.2f}",
-         f"{100 * m.top_mean_uy / H:.2f}",
-         _diff(100 * m.top_mean_uy / H, 100 * P.s4_top_uy / H)),
-        ("converged / Newton iterations", "-",
-         f"{r.converged} / {r.newton_iterations}", ""),
-        ("solve time (s)", "-", f"{r.wall_time:.2f}", ""),
-    ]
-    png = pl.plot_lattice_state(
-        r.solution, t, r.node_sets["nodes"], out / "s4.png", node_sets=r.node_sets,
-        title=f"S4: 6 x 6 array, B = 0.04 T, t = {t * mm:.3g} mm, {magnetic_model} model")
-    pl.write_vtu(r.solution, out / "s4.vtu")
-    return rows, png

@@ -2,7 +2,7 @@
 
 :func:`evaluate` builds one design (a planar array, or the array wrapped on a cylinder) with
 :mod:`lattices`, solves it with :func:`rodmag.solve` and returns a flat dict of scalar outputs.
-It is what :func:`rodmag.sweep.sweep` runs by default (``"validation.designs:evaluate"``).
+It is what :func:`rodmag.app.sweep.sweep` runs by default (``"rodmag.app.designs:evaluate"``).
 Units are SI (m, T, A/m, Pa); the angle is in degrees, converted once here.
 
 Parameters (defaults in :data:`DEFAULTS`)
@@ -27,7 +27,7 @@ Parameters (defaults in :data:`DEFAULTS`)
     ``elements_per_strut``      rod elements per rib
     ``steps``                   load increments (cut automatically on failure)
     ``roller``                  planar rollers ``"symmetry"`` or ``"plain"``
-                                (:func:`validation.planar.planar_network`)
+                                (:mod:`lattices.supports`)
     ``rigid_end_length``        rigid end zones, m or ``"joint"`` (planar only)
     ``shear_modulus``,          material, Pa (the paper's: 3e5 and 3e8)
     ``bulk_modulus``
@@ -45,7 +45,7 @@ Outputs (:data:`OUTPUTS`; values at the last converged load factor; NaN where un
         axial_strain``; NaN when the vertical (axial) displacement is zero.
     ``right_ux``, ``top_uy`` (m)
         planar: mean u_x of the right-edge nodes and mean u_y of the top-edge nodes
-        (:func:`validation.planar.edge_measures`); NaN when wrapped.
+        (:func:`lattices.edge_measures`); NaN when wrapped.
     ``max_ux``, ``max_uy`` (m)
         planar: largest u_x and u_y over all nodes; NaN when wrapped.
     ``strain_x``, ``strain_y``
@@ -53,7 +53,7 @@ Outputs (:data:`OUTPUTS`; values at the last converged load factor; NaN where un
         axial strain.
     ``mean_radius_change``, ``max_radius_change`` (m), ``radial_strain``, ``axial_strain``,
     ``axial_length_change`` (m)
-        wrapped: :func:`lattices.cylinder.cylinder_measures`; NaN when planar.
+        wrapped: :func:`lattices.cylinder_measures`; NaN when planar.
     ``peak_axial_strain``, ``peak_shear_strain``, ``peak_bending_strain``
         over all elements, relative to the reference state: ``max |Gamma_1 - Gamma0_1|``,
         ``max |(Gamma_2, Gamma_3) - (Gamma0_2, Gamma0_3)|``, and the largest surface strain from
@@ -78,12 +78,12 @@ import numpy as np
 
 import lattices as lt
 import rodmag as rm
-from lattices.cylinder import build_cylinder_network, cylinder_measures, wrap
+from validation.paper import PAPER, PAPER_MAGNETIZATION_MAGNITUDE
 
-from .planar import apply_roller, edge_measures
+from .schema import Key, check_table
 
-__all__ = ["DEFAULTS", "OUTPUTS", "FAMILIES", "MAGNETIZATIONS", "evaluate", "build_design",
-           "warm_up"]
+__all__ = ["PARAMETERS", "DEFAULTS", "OUTPUTS", "FAMILIES", "MAGNETIZATIONS", "evaluate",
+           "build_design", "warm_up"]
 
 FAMILIES = MappingProxyType({
     "reentrant": lt.ReEntrant, "re-entrant": lt.ReEntrant,
@@ -92,18 +92,41 @@ FAMILIES = MappingProxyType({
 })
 MAGNETIZATIONS = ("paper", "axial", "none")
 MODELS = ("continuum", "rotation")
-ROLLERS = ("symmetry", "plain")
+ROLLERS = lt.ROLLER_VARIANTS
 #: magnitude of the paper's Fig. 6 magnetization and the default of "axial", A/m
-PAPER_MAGNITUDE = float(np.linalg.norm(lt.PAPER_M_INCLINED_UP))
-DEFAULT_FIELD = 0.04  # T
+PAPER_MAGNITUDE = PAPER_MAGNETIZATION_MAGNITUDE
+DEFAULT_FIELD = PAPER.s4_field  # T
 
-DEFAULTS = MappingProxyType({
-    "family": "reentrant", "h": 6e-3, "l": 4e-3, "alpha_deg": 60.0, "t": 1e-3, "depth": 1e-3,
-    "h_over_l": None, "t_over_l": None, "nx": 6, "ny": 6, "wrap": False,
-    "magnetization": "paper", "magnetization_magnitude": None, "field": None, "strain": None,
-    "model": "continuum", "elements_per_strut": 4, "steps": 1, "roller": "symmetry",
-    "rigid_end_length": 0.0, "shear_modulus": 3e5, "bulk_modulus": 3e8,
+#: The design parameters: type, default, unit, choices (:class:`rodmag.app.schema.Key`).
+PARAMETERS = MappingProxyType({
+    "family": Key("str", "reentrant", choices=tuple(FAMILIES), doc="cell family"),
+    "h": Key("positive", 6e-3, "m", doc="horizontal rib length"),
+    "l": Key("positive", 4e-3, "m", doc="inclined rib length"),
+    "alpha_deg": Key("number", 60.0, "deg", doc="inclined-rib angle to the horizontal"),
+    "t": Key("positive", 1e-3, "m", doc="strut width"),
+    "depth": Key("positive", 1e-3, "m", doc="out-of-plane depth"),
+    "h_over_l": Key("positive", None, doc="h / l instead of h", optional=True),
+    "t_over_l": Key("positive", None, doc="t / l instead of t", optional=True),
+    "nx": Key("int", 6, doc="cells along x (around)", minimum=1, integral_floats=True),
+    "ny": Key("int", 6, doc="cells along y (along the axis)", minimum=1, integral_floats=True),
+    "wrap": Key("bool", False, doc="wrap the array on a cylinder"),
+    "magnetization": Key("str", "paper", choices=MAGNETIZATIONS, doc="magnetization pattern"),
+    "magnetization_magnitude": Key("number", None, "A/m", doc="|M|; None: the pattern's",
+                                   optional=True),
+    "field": Key("number", None, "T", doc="along +y (planar) or +z (wrapped); None: 0.04 T, "
+                 "or 0 with a strain", optional=True),
+    "strain": Key("number", None, doc="applied top-edge / top-ring strain", optional=True),
+    "model": Key("str", "continuum", choices=MODELS, doc="magnetic model"),
+    "elements_per_strut": Key("int", 4, doc="rod elements per rib", minimum=1,
+                              integral_floats=True),
+    "steps": Key("int", 1, doc="load increments", minimum=1, integral_floats=True),
+    "roller": Key("str", "symmetry", choices=ROLLERS, doc="planar roller variant"),
+    "rigid_end_length": Key("number_or_joint", 0.0, "m", doc="rigid end zones (planar)"),
+    "shear_modulus": Key("positive", PAPER.shear_modulus, "Pa", doc="mu"),
+    "bulk_modulus": Key("positive", PAPER.bulk_modulus, "Pa", doc="K"),
 })
+#: Default of every design parameter.
+DEFAULTS = MappingProxyType({k: key.default for k, key in PARAMETERS.items()})
 
 OUTPUTS = (
     "poisson_ratio", "right_ux", "top_uy", "max_ux", "max_uy", "strain_x", "strain_y",
@@ -116,73 +139,31 @@ OUTPUTS = (
 _NAN = float("nan")
 
 
-def _number(p, name, *, positive=False, optional=False):
-    v = p[name]
-    if v is None and optional:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {name}={v!r}")
-    v = float(v)
-    if not math.isfinite(v) or (positive and v <= 0.0):
-        raise ValueError(f"{name} must be a finite{' positive' if positive else ''} number, "
-                         f"got {name}={v!r}")
-    return v
-
-
-def _count(p, name, low=1):
-    v = p[name]
-    if isinstance(v, float) and v.is_integer():
-        v = int(v)
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {name}={v!r}")
-    return int(v)
-
-
-def _choice(p, name, choices):
-    v = p[name]
-    if v not in choices:
-        raise ValueError(f"{name} must be one of {list(choices)}, got {name}={v!r}")
-    return v
-
-
 def _parameters(params) -> dict:
     """Defaults filled in, names and types checked (ValueError naming the parameter)."""
     if not isinstance(params, dict):
         raise TypeError(f"params must be a dict, got {type(params).__name__}")
-    bad = sorted(set(params) - set(DEFAULTS))
+    bad = sorted(set(params) - set(PARAMETERS))
     if bad:
         raise ValueError(f"unknown design parameter {bad[0]!r}; valid parameters: "
-                         f"{sorted(DEFAULTS)}")
-    p = {**DEFAULTS, **params}
+                         f"{sorted(PARAMETERS)}")
     for name, alt in (("h", "h_over_l"), ("t", "t_over_l")):
         if alt in params and params[alt] is not None and name in params:
             raise ValueError(f"give {name} or {alt}, not both (got {name}={params[name]!r}, "
                              f"{alt}={params[alt]!r})")
-    q = {"family": _choice(p, "family", FAMILIES), "l": _number(p, "l", positive=True),
-         "alpha_deg": _number(p, "alpha_deg"), "depth": _number(p, "depth", positive=True)}
-    ratio = _number(p, "h_over_l", positive=True, optional=True)
-    q["h"] = ratio * q["l"] if ratio is not None else _number(p, "h", positive=True)
-    ratio = _number(p, "t_over_l", positive=True, optional=True)
-    q["t"] = ratio * q["l"] if ratio is not None else _number(p, "t", positive=True)
-    q["nx"], q["ny"] = _count(p, "nx"), _count(p, "ny")
-    q["elements_per_strut"], q["steps"] = _count(p, "elements_per_strut"), _count(p, "steps")
-    if not isinstance(p["wrap"], (bool, np.bool_)):
-        raise ValueError(f"wrap must be true or false, got wrap={p['wrap']!r}")
-    q["wrap"] = bool(p["wrap"])
-    q["magnetization"] = _choice(p, "magnetization", MAGNETIZATIONS)
-    q["magnetization_magnitude"] = _number(p, "magnetization_magnitude", optional=True)
-    q["strain"] = _number(p, "strain", optional=True)
-    field = _number(p, "field", optional=True)
+    p = check_table(params, PARAMETERS, "")
+    q = {k: p[k] for k in ("family", "l", "alpha_deg", "depth", "nx", "ny", "elements_per_strut",
+                           "steps", "wrap", "magnetization", "magnetization_magnitude",
+                           "strain", "model", "roller", "shear_modulus", "bulk_modulus")}
+    q["h"] = p["h_over_l"] * q["l"] if p["h_over_l"] is not None else p["h"]
+    q["t"] = p["t_over_l"] * q["l"] if p["t_over_l"] is not None else p["t"]
+    field = p["field"]
     q["field"] = (DEFAULT_FIELD if q["strain"] is None else 0.0) if field is None else field
-    q["model"] = _choice(p, "model", MODELS)
-    q["roller"] = _choice(p, "roller", ROLLERS)
     rel = p["rigid_end_length"]
-    q["rigid_end_length"] = rel if rel == "joint" else _number(p, "rigid_end_length")
-    if q["wrap"] and q["rigid_end_length"] != 0.0:
+    q["rigid_end_length"] = rel
+    if q["wrap"] and rel != 0.0:
         raise ValueError("rigid_end_length applies to planar designs only (wrap=false), got "
                          f"rigid_end_length={rel!r} with wrap=true")
-    q["shear_modulus"] = _number(p, "shear_modulus", positive=True)
-    q["bulk_modulus"] = _number(p, "bulk_modulus", positive=True)
     return q
 
 
@@ -211,31 +192,19 @@ def build_design(params: dict):
     geo = lt.tile(cell, q["nx"], q["ny"])
     material = rm.Material(shear_modulus=q["shear_modulus"], bulk_modulus=q["bulk_modulus"])
     pattern = _magnetization(q)
+    B = q["field"]
     if q["wrap"]:
-        geo = wrap(geo)
-        net, sets = build_cylinder_network(geo, material, q["elements_per_strut"], pattern)
-        for n in sets["bottom_ring"]:
-            net.fix(int(n))
-        if q["strain"] is not None:
-            for n in sets["top_ring"]:
-                net.prescribe(int(n), "z", q["strain"] * geo.length)
-        B = (0.0, 0.0, q["field"])
+        prob = lt.cylinder_problem(lt.wrap(geo), material,
+                                   elements_per_strut=q["elements_per_strut"],
+                                   magnetization=pattern, axial_strain=q["strain"],
+                                   field=(0.0, 0.0, B) if B != 0.0 else None)
     else:
-        net, sets = lt.build_network(geo, material, elements_per_strut=q["elements_per_strut"],
-                                     magnetization=pattern,
-                                     rigid_end_length=q["rigid_end_length"])
-        for n in range(net.n_nodes):
-            net.fix(n, "z", "rx", "ry")
-        apply_roller(net, sets["left"], "x", q["roller"])
-        apply_roller(net, sets["bottom"], "y", q["roller"])
-        if q["strain"] is not None:
-            for n in sets["top"]:
-                net.prescribe(int(n), "y", q["strain"] * geo.height)
-                if q["roller"] == "symmetry":
-                    net.fix(int(n), "rz")
-        B = (0.0, q["field"], 0.0)
-    field = rm.UniformField(B) if q["field"] != 0.0 else None
-    return {"network": net, "field": field, "geometry": geo, "node_sets": sets, "parameters": q}
+        prob = lt.planar_problem(geo, material, elements_per_strut=q["elements_per_strut"],
+                                 magnetization=pattern, roller=q["roller"],
+                                 top_strain=q["strain"], rigid_end_length=q["rigid_end_length"],
+                                 field=(0.0, B, 0.0) if B != 0.0 else None)
+    return {"problem": prob, "network": prob.network, "field": prob.field,
+            "geometry": prob.geometry, "node_sets": prob.node_sets, "parameters": q}
 
 
 def _peak_strains(res: rm.SolveResult, t: float, depth: float) -> dict:
@@ -274,11 +243,11 @@ def evaluate(params: dict) -> dict:
         Unknown or ill-typed parameters, impossible geometry.
     """
     d = build_design(params)
-    q, geo, sets = d["parameters"], d["geometry"], d["node_sets"]
-    res = rm.solve(d["network"], d["field"], steps=q["steps"], magnetic_model=q["model"])
+    q, geo, prob = d["parameters"], d["geometry"], d["problem"]
+    res = prob.solve(steps=q["steps"], magnetic_model=q["model"])
     out = dict.fromkeys(OUTPUTS, _NAN)
     if q["wrap"]:
-        m = cylinder_measures(res.positions, geo, sets["nodes"])
+        m = prob.measure(res.positions)
         R, L = geo.radius, geo.length
         out.update(
             mean_radius_change=m.mean_radius_change, max_radius_change=m.max_radius_change,
@@ -288,7 +257,7 @@ def evaluate(params: dict) -> dict:
             strain_x=m.mean_radius_change / R, strain_y=m.axial_strain,
             width=2.0 * math.pi * R, height=L, radius=R)
     else:
-        e = edge_measures(res.displacements, sets)
+        e = prob.measure(res.positions)
         W, H = geo.width, geo.height
         out.update(right_ux=e.right_mean_ux, top_uy=e.top_mean_uy, max_ux=e.max_ux,
                    max_uy=e.max_uy, strain_x=e.right_mean_ux / W, strain_y=e.top_mean_uy / H,
@@ -297,7 +266,7 @@ def evaluate(params: dict) -> dict:
     out.update(_peak_strains(res, q["t"], q["depth"]))
     out.update(converged=bool(res.converged), load_factor=float(res.load_factor),
                iterations=int(res.total_iterations), solve_time=float(res.wall_time),
-               message=str(res.message), n_elements=int(res.system.arrays["conn"].shape[0]))
+               message=str(res.message), n_elements=int(res.system.elements.connectivity.shape[0]))
     return {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in out.items()}
 
 
@@ -307,7 +276,7 @@ def warm_up() -> None:
     evaluate({"nx": 3, "ny": 1, "elements_per_strut": 2, "wrap": True})
 
 
-# what rodmag.sweep reads from an evaluator (it does not import this package)
+# what rodmag.app.sweep reads from an evaluator (it does not import this package)
 evaluate.parameters = tuple(DEFAULTS)
 evaluate.outputs = OUTPUTS
 evaluate.warm_up = warm_up

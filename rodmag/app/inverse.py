@@ -31,12 +31,13 @@ import scipy.optimize
 import lattices as lt
 import rodmag as rm
 from lattices.homogenization import homogenize
+from validation.paper import PAPER_STIFFNESS_TARGET, paper_material
 
 __all__ = ["StiffnessDesign", "design_for_stiffness", "PAPER_TARGET", "CylinderDesign",
            "design_cylinder", "cylinder_response"]
 
 #: The paper's target stiffness (Sec. 3.1), Pa: C1111*, C2222*, C1122*.
-PAPER_TARGET = (0.1e9, 0.1e9, -0.05e9)
+PAPER_TARGET = PAPER_STIFFNESS_TARGET
 
 
 @dataclass(frozen=True)
@@ -162,19 +163,15 @@ def cylinder_response(h_over_l, alpha, t_over_l, magnetization_angle, *, l: floa
     direction, mirrored between '/' and '\\' ribs (the paper's pattern is 60 deg at 2e6 A/m);
     B = ``field`` T along the axis; the bottom ring is clamped.
     """
-    from lattices.cylinder import build_cylinder_network, cylinder, cylinder_measures
-
     cell = lt.ReEntrant(h=h_over_l * l, l=l, alpha=alpha, t=t_over_l * l, depth=1e-3)
     c, s = math.cos(magnetization_angle), math.sin(magnetization_angle)
     pattern = lt.KindPattern(inclined_up=(magnitude * c, magnitude * s, 0.0),
                              inclined_down=(-magnitude * c, magnitude * s, 0.0))
-    geom = cylinder(cell, *cells)
-    net, sets = build_cylinder_network(geom, rm.Material(shear_modulus=3e5, bulk_modulus=3e8),
-                                       elements_per_strut, pattern)
-    for n in sets["bottom_ring"]:
-        net.fix(int(n))
-    res = rm.solve(net, rm.UniformField([0, 0, field]), steps=2, magnetic_model=model)
-    m = cylinder_measures(res.positions, geom, sets["nodes"])
+    geom = lt.cylinder(cell, *cells)
+    prob = lt.cylinder_problem(geom, paper_material(), elements_per_strut=elements_per_strut,
+                               magnetization=pattern, field=(0.0, 0.0, field))
+    res = prob.solve(steps=2, magnetic_model=model)
+    m = prob.measure(res.positions)
     return m.mean_radius_change / geom.radius, m.axial_strain, geom.radius, res
 
 

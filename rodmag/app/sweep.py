@@ -3,16 +3,16 @@
 The engine is generic: it knows nothing about lattices. An *evaluator* is a module-level function
 ``evaluate(params: dict) -> dict`` (picklable by reference, so that worker processes can import
 it); a *point* is the dict of parameter values passed to it. For lattice designs the evaluator is
-``validation.designs:evaluate``.
+``rodmag.app.designs:evaluate``.
 
 Typical use::
 
-    from rodmag.sweep import Parameter, SweepSpec, sweep
+    from rodmag.app.sweep import Parameter, SweepSpec, sweep
     spec = SweepSpec(
         parameters=(Parameter("alpha_deg", values=(50, 60, 70)),
                     Parameter("t", low=0.8e-3, high=1.2e-3, num=3)),
         method="grid", fixed={"nx": 6, "ny": 6})
-    result = sweep("validation.designs:evaluate", spec, store="map.sqlite")
+    result = sweep("rodmag.app.designs:evaluate", spec, store="map.sqlite")
     df = result.to_dataframe(); result.to_parquet("map.parquet")
 
 Sampling methods (:class:`SweepSpec`)
@@ -88,12 +88,10 @@ import numpy as np
 __all__ = [
     "METHODS", "STATUSES", "Parameter", "SweepSpec", "SweepResult", "design_id", "sweep",
     "run_point", "read_store", "load_spec", "run_sweep_file", "resolve_evaluator",
-    "DEFAULT_EVALUATOR",
 ]
 
 METHODS: tuple[str, ...] = ("grid", "random", "lhs")
 STATUSES: tuple[str, ...] = ("ok", "failed", "invalid")
-DEFAULT_EVALUATOR = "validation.designs:evaluate"
 #: bookkeeping columns of the ``designs`` table, in order
 _HEAD = ("id", "seq", "status", "error")
 _TAIL = ("wall_time", "worker", "finished_at")
@@ -622,8 +620,16 @@ class _Store:
         self.con.commit()
 
 
+def _optional(module: str, extra: str):
+    """Import an optional dependency, or say which extra installs it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ImportError(f"{module} is needed here: pip install 'rodmag[{extra}]'") from None
+
+
 def _to_dataframe(path) -> "pandas.DataFrame":  # noqa: F821
-    import pandas as pd
+    pd = _optional("pandas", "sweep")
 
     path = Path(path)
     if not path.exists():
@@ -707,6 +713,7 @@ class SweepResult:
 
     def to_parquet(self, path, **kwargs) -> Path:
         """Write the table to Parquet (pyarrow); returns the path."""
+        _optional("pyarrow", "sweep")
         self.to_dataframe().to_parquet(path, index=False, **kwargs)
         return Path(path)
 
@@ -963,7 +970,8 @@ def _run_pool(task_fn, todo, record, workers: int, timeout, threads) -> None:
 
 
 def _run_dask(task_fn, todo, record, client, scheduler, timeout, threads) -> None:
-    from dask.distributed import Client, as_completed
+    distributed = _optional("dask.distributed", "dask")
+    Client, as_completed = distributed.Client, distributed.as_completed
 
     own = client is None
     if own:
@@ -1016,7 +1024,7 @@ def _check_table(table, allowed: dict, where: str) -> None:
             raise ValueError(f"{where}.{key} must be {_type_name(t)}, got {value!r}")
 
 
-def load_spec(path) -> tuple[SweepSpec, dict]:
+def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
     """Read a SWEEP.toml: the :class:`SweepSpec` and the run settings of its ``[sweep]`` table.
 
     The file::
@@ -1025,7 +1033,7 @@ def load_spec(path) -> tuple[SweepSpec, dict]:
         method = "grid"            # grid | random | lhs
         n = 100                    # samples (random, lhs)
         seed = 0
-        evaluator = "validation.designs:evaluate"
+        evaluator = "rodmag.app.designs:evaluate"   # default: ``default_evaluator``
         store = "results.sqlite"   # relative to the working folder; default: <file stem>.sqlite
         outputs = ["poisson_ratio", "converged"]   # default: all
         workers = 2                # default: all cores
@@ -1065,7 +1073,10 @@ def load_spec(path) -> tuple[SweepSpec, dict]:
     method = table.get("method", "grid")
     if method not in METHODS:
         raise ValueError(f"[sweep].method must be one of {list(METHODS)}, got {method!r}")
-    evaluator = table.get("evaluator", DEFAULT_EVALUATOR)
+    evaluator = table.get("evaluator", default_evaluator)
+    if evaluator is None:
+        raise ValueError(f"{path}: [sweep].evaluator is not given and no default evaluator was "
+                         "passed; name one as 'package.module:function'")
     fn = resolve_evaluator(evaluator)
     declared = getattr(fn, "parameters", None)
     outputs = table.get("outputs")
@@ -1115,7 +1126,8 @@ def load_spec(path) -> tuple[SweepSpec, dict]:
     return spec, settings
 
 
-def run_sweep_file(path, *, scheduler: str | None = None, resume: bool = False,
+def run_sweep_file(path, *, default_evaluator=None, scheduler: str | None = None,
+                   resume: bool = False,
                    out=None, workers: int | None = None, progress: bool = True) -> SweepResult:
     """``rodmag sweep SWEEP.toml [--scheduler ADDRESS] [--resume] [--out FILE]``.
 
@@ -1124,7 +1136,7 @@ def run_sweep_file(path, *, scheduler: str | None = None, resume: bool = False,
     ``workers`` is not used. See :func:`load_spec` for the file and :func:`sweep` for the run.
     """
     path = Path(path)
-    spec, st = load_spec(path)
+    spec, st = load_spec(path, default_evaluator)
     store = out if out is not None else st["store"] or f"{path.stem}.sqlite"
     if scheduler is None and workers is None:
         workers = st["workers"]

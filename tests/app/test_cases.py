@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from validation import cases
+from rodmag.app import cases
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 STUDY_FILES = ["s1_unit_cell.toml", "s2_array.toml", "s4_magnetic.toml", "s5_sweep.toml"]
@@ -81,7 +81,7 @@ def _bad(mutate):
         (lambda r: r["lattice"].update(tt=1e-3), ["lattice.tt", "valid keys in [lattice]", "t,"]),
         (lambda r: r["lattice"].update(nx="six"), ["lattice.nx", "integer", "'six'"]),
         (lambda r: r["lattice"].update(nx=6.0), ["lattice.nx", "integer"]),
-        (lambda r: r["lattice"].update(t="1mm"), ["lattice.t", "a number", "strut width, m"]),
+        (lambda r: r["lattice"].update(t="1mm"), ["lattice.t", "a number", "strut width", "m"]),
         (lambda r: r["load"].update(B=[0, 0.04]), ["load.B", "3 numbers"]),
         (lambda r: r["load"].update(magnetic_model="dipole"),
          ["load.magnetic_model", "'continuum'", "'rotation'"]),
@@ -112,16 +112,6 @@ def test_bad_toml_file(tmp_path):
         cases.load_case(p)
 
 
-def test_demo_rows(tmp_path):
-    rows, png = cases.demo(tmp_path, elements_per_strut=2)
-    assert png.exists() and (tmp_path / "s4.vtu").exists()
-    assert all(len(r) == 4 and all(isinstance(c, str) for c in r) for r in rows)
-    names = [r[0] for r in rows]
-    assert "right edge u_x, mean (mm)" in names and "top edge u_y, mean (mm)" in names
-    right = rows[names.index("right edge u_x, mean (mm)")]
-    assert right[1] == "3.95"
-
-
 def test_planar_studies_example_imports():
     import importlib.util
 
@@ -135,7 +125,7 @@ def test_planar_studies_example_imports():
 def test_cylinder_case_runs_and_writes_results(tmp_path):
     import tomllib
 
-    from validation.cases import run_case
+    from rodmag.app.cases import run_case
 
     with open(EXAMPLES / "s6_cylinder.toml", "rb") as fh:
         case = tomllib.load(fh)

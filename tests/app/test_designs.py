@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import lattices as lt
-from rodmag.sweep import Parameter, SweepSpec, sweep
-from validation import designs
-from validation.designs import OUTPUTS, evaluate
+from rodmag.app import designs
+from rodmag.app.designs import OUTPUTS, evaluate
+from rodmag.app.sweep import Parameter, SweepSpec, sweep
 
 SMALL = {"nx": 2, "ny": 2, "elements_per_strut": 2}
 
@@ -87,9 +87,10 @@ def test_ratios_and_magnitudes():
     ({"h": 2e-3}, r"h > 2 l cos\(alpha\)"),
     ({"t": 3e-3}, "strut width"),
     ({"alpha_deg": 95}, "alpha"),
-    ({"family": "square"}, r"family must be one of \["),
-    ({"nx": 0}, "nx must be an integer >= 1"),
-    ({"wrap": "yes"}, "wrap must be true or false"),
+    ({"family": "square"}, r"family: 'square' is not a valid choice; valid choices: 'reentrant'"),
+    ({"nx": 0}, "nx: must be >= 1, got 0"),
+    ({"nx": 2.5}, "nx: expected an integer"),
+    ({"wrap": "yes"}, r"wrap: expected a boolean \(true/false\)"),
     ({"colour": 1}, r"unknown design parameter 'colour'; valid parameters: \["),
     ({"h": 6e-3, "h_over_l": 1.5}, "give h or h_over_l"),
 ])
@@ -101,7 +102,7 @@ def test_invalid_designs_raise_value_error(params, match):
 def test_a_real_sweep_records_valid_and_invalid_designs(tmp_path):
     spec = SweepSpec((Parameter("alpha_deg", values=[30, 60]),
                       Parameter("t", values=[0.5e-3, 1e-3])), fixed=SMALL)
-    res = sweep("validation.designs:evaluate", spec, store=tmp_path / "d.sqlite", workers=1,
+    res = sweep("rodmag.app.designs:evaluate", spec, store=tmp_path / "d.sqlite", workers=1,
                 progress=False)
     df = res.to_dataframe().set_index(["alpha_deg", "t"])
     # alpha = 30 deg: h = 6 mm < 2 l cos(alpha) = 6.93 mm, the bow-tie closes

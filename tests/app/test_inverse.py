@@ -1,13 +1,12 @@
-"""Inverse design (validation.inverse)."""
+"""Inverse design (rodmag.app.inverse)."""
 
 import math
 
 import numpy as np
-import pytest
 
 import rodmag as rm
 from lattices.homogenization import homogenize
-from validation.inverse import PAPER_TARGET, design_cylinder, design_for_stiffness
+from rodmag.app.inverse import PAPER_TARGET, design_cylinder, design_for_stiffness
 
 
 def test_recovers_the_stiffness_of_a_known_cell():

@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rodmag import sweep as sw
-from rodmag.sweep import Parameter, SweepSpec, design_id, load_spec, run_sweep_file, sweep
+from rodmag.app import designs
+from rodmag.app import sweep as sw
+from rodmag.app.sweep import Parameter, SweepSpec, design_id, load_spec, run_sweep_file, sweep
 
 REPO = Path(__file__).resolve().parents[2]
 BOOKKEEPING = ["wall_time", "worker", "finished_at"]
@@ -239,8 +240,8 @@ def test_dask_local_cluster_matches_local_pool(tmp_path):
 _KILL_SCRIPT = """
 import sys
 sys.path.insert(0, {repo!r})
-from rodmag.sweep import Parameter, SweepSpec, sweep
-from tests.rodmag.test_sweep import slow_square
+from rodmag.app.sweep import Parameter, SweepSpec, sweep
+from tests.app.test_sweep import slow_square
 if __name__ == "__main__":  # worker processes import this module again
     spec = SweepSpec((Parameter("x", low=0.0, high=59.0, num=60),), fixed={{"sleep": 0.05}})
     sweep(slow_square, spec, store=sys.argv[1], workers=2, progress=False)
@@ -301,7 +302,7 @@ def test_run_sweep_file(tmp_path, monkeypatch):
         name = "squares"
         [sweep]
         method = "grid"
-        evaluator = "tests.rodmag.test_sweep:square"
+        evaluator = "tests.app.test_sweep:square"
         outputs = ["y", "converged"]
         [parameters.x]
         values = [1, 2, 3]
@@ -321,7 +322,7 @@ def test_run_sweep_file(tmp_path, monkeypatch):
     assert resumed.n_computed == 0
 
 
-EV = "[sweep]\nevaluator = 'tests.rodmag.test_sweep:square'\n"
+EV = "[sweep]\nevaluator = 'tests.app.test_sweep:square'\n"
 
 
 @pytest.mark.parametrize("text, match", [
@@ -331,7 +332,7 @@ EV = "[sweep]\nevaluator = 'tests.rodmag.test_sweep:square'\n"
      r"\[sweep\]\.method must be one of \['grid', 'random', 'lhs'\], got 'sobol'"),
     ("[sweep]\nn = '10'\nmethod = 'lhs'\n[parameters.x]\nlow = 0\nhigh = 1\n",
      r"\[sweep\]\.n must be an integer"),
-    ("[sweep]\nevaluator = 'tests.rodmag.test_sweep:square'\n[parameters.x]\nvalue = [1]\n",
+    ("[sweep]\nevaluator = 'tests.app.test_sweep:square'\n[parameters.x]\nvalue = [1]\n",
      r"\[parameters\.x\]: unknown key 'value'; valid keys: \[.*'values'"),
     (EV + "[parameters.x]\nlow = 'a'\nhigh = 1\n", r"\[parameters\.x\]\.low must be a number"),
     (EV + "[parameters.x]\nlow = 0\nhigh = 1\n", r"\[parameters\.x\]: .*needs num"),
@@ -348,13 +349,18 @@ EV = "[sweep]\nevaluator = 'tests.rodmag.test_sweep:square'\n"
 ])
 def test_toml_errors_name_the_key(tmp_path, text, match):
     with pytest.raises(ValueError, match=match):
-        load_spec(_write(tmp_path, text))
+        load_spec(_write(tmp_path, text), default_evaluator=designs.evaluate)
+
+
+def test_a_file_without_evaluator_needs_a_default(tmp_path):
+    with pytest.raises(ValueError, match=r"\[sweep\]\.evaluator is not given"):
+        load_spec(_write(tmp_path, "[parameters.alpha_deg]\nvalues = [60]\n"))
 
 
 def test_example_sweep_files_load():
     spec, settings = load_spec(REPO / "examples" / "sweep_poisson_map.toml")
     assert spec.method == "grid" and set(spec.names) == {"alpha_deg", "h_over_l"}
     assert spec.fixed["family"] == "reentrant" and len(spec.points()) >= 50
-    assert settings["evaluator"] == sw.DEFAULT_EVALUATOR
+    assert settings["evaluator"] == "rodmag.app.designs:evaluate"
     spec, _ = load_spec(REPO / "examples" / "sweep_lhs.toml")
     assert spec.method == "lhs" and len(spec.points()) == spec.n

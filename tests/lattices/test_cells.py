@@ -53,25 +53,26 @@ def test_periods_closed_form(cls, width, h, ell, alpha_deg):
 def test_unit_cell_ribs_lengths_and_angles(cls):
     h, ell, a = 6 * MM, 4 * MM, math.radians(60)
     c = cls(h=h, l=ell, alpha=a, t=0.3 * MM, depth=MM)
-    assert c.vertices.shape == (8, 2) and c.ribs.shape == (8, 2)
-    d = c.vertices[c.ribs[:, 1]] - c.vertices[c.ribs[:, 0]]
+    u = lt.tile(c, 1, 1)  # the unit cell is the 1 x 1 array
+    assert u.nodes.shape == (8, 2) and u.ribs.shape == (8, 2)
+    d = u.nodes[u.ribs[:, 1]] - u.nodes[u.ribs[:, 0]]
     length = np.linalg.norm(d, axis=1)
-    np.testing.assert_allclose(length, c.rib_lengths, rtol=1e-14)
-    horizontal = c.rib_kinds == "horizontal"
+    np.testing.assert_allclose(length, u.rib_lengths, rtol=1e-14)
+    horizontal = u.rib_kinds == "horizontal"
     # two whole horizontal ribs (bottom, top) and two half ribs (left, right stubs)
     np.testing.assert_allclose(np.sort(length[horizontal]), [h / 2, h / 2, h, h], rtol=1e-12)
     np.testing.assert_allclose(d[horizontal, 1], 0.0, atol=1e-18)
     inclined = ~horizontal
     np.testing.assert_allclose(length[inclined], ell, rtol=1e-12)
     angle = np.arctan2(d[inclined, 1], d[inclined, 0])  # ribs point upward: (0, pi)
-    up = c.rib_kinds[inclined] == "inclined_up"
+    up = u.rib_kinds[inclined] == "inclined_up"
     np.testing.assert_allclose(angle[up], a, rtol=1e-12)
     np.testing.assert_allclose(angle[~up], math.pi - a, rtol=1e-12)
     assert up.sum() == 2 and (~up).sum() == 2
     # all vertices inside the closed box [0, X] x [0, Y]
-    assert np.all(c.vertices >= -1e-15)
-    assert np.all(c.vertices[:, 0] <= c.width + 1e-15)
-    assert np.all(c.vertices[:, 1] <= c.height + 1e-15)
+    assert np.all(u.nodes >= -1e-15)
+    assert np.all(u.nodes[:, 0] <= c.width + 1e-15)
+    assert np.all(u.nodes[:, 1] <= c.height + 1e-15)
 
 
 def test_reentrant_unit_cell_is_the_bow_tie(paper):
@@ -81,7 +82,7 @@ def test_reentrant_unit_cell_is_the_bow_tie(paper):
         (1, 0), (7, 0), (0, 3.4641016151), (3, 3.4641016151),
         (5, 3.4641016151), (8, 3.4641016151), (1, 6.9282032303), (7, 6.9282032303),
     }
-    got = {(round(x / MM, 9), round(y / MM, 9)) for x, y in paper.vertices}
+    got = {(round(x / MM, 9), round(y / MM, 9)) for x, y in lt.tile(paper, 1, 1).nodes}
     assert got == {(round(x, 9), round(y, 9)) for x, y in expected}
     assert X == pytest.approx(8 * MM) and Y == pytest.approx(6.9282032303 * MM)
 

@@ -5,8 +5,9 @@ import pytest
 
 import lattices as lt
 import rodmag as rm
-from lattices.cylinder import (build_cylinder_network, cylinder, cylinder_measures,
-                               cylinder_solid_mesh, export_cylinder_stl, wrap)
+from lattices.build import build_cylinder_network
+from lattices.cylinder import cylinder, cylinder_solid_mesh, export_cylinder_stl, wrap
+from lattices.measures import cylinder_measures
 
 MAT = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
 
@@ -48,7 +49,7 @@ def test_wrapped_lattice_at_zero_load_has_zero_residual(cyl6):
     r, _, _, scale = S.evaluate(S.initial_state(), 0.0)
     assert np.abs(r).max() < 1e-14
     # the struts really are curved: reference curvature about d2 (bending toward the axis)
-    k0 = S.arrays["psi0"] / S.arrays["L0"][:, None]
+    k0 = S.elements.reference_relative_rotation / S.elements.reference_length[:, None]
     assert np.abs(k0[:, 1]).max() > 0.1 / cyl6.radius
 
 

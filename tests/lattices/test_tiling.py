@@ -132,7 +132,8 @@ def test_arrays_are_read_only(paper):
 def test_array_is_a_union_of_shifted_unit_cells(paper):
     """Each rib is a unit-cell rib shifted by (i X, j Y), or two half ribs joined."""
     g = lt.tile(paper, 3, 2)
-    cell_segments = paper.vertices[paper.ribs]
+    unit = lt.tile(paper, 1, 1)
+    cell_segments = unit.nodes[unit.ribs]
     X, Y = paper.width, paper.height
     keys = set()
     for i in range(3):

@@ -1,0 +1,225 @@
+"""The one place where a planar or wrapped lattice becomes a rod problem.
+
+A :class:`LatticeProblem` holds what a solve needs and what a study measures: the
+:class:`rodmag.Network` (rods, supports, prescribed displacements), the applied field, the
+geometry, the node sets and the measures. Every study, case file, sweep evaluator, inverse design
+and the homogenisation builds its problems here:
+
+* :func:`planar_problem` -- a planar array in its plane (``z, rx, ry`` fixed at every node),
+  rollers on chosen sides (``lattices.supports``), optionally the top edge moved by a platen
+  (``top_strain`` of the height; with symmetry rollers the platen face stays flat, ``rz = 0``).
+* :func:`cylinder_problem` -- a wrapped array, the bottom ring clamped, optionally the top ring
+  moved along the axis (``axial_strain`` of the length).
+* :func:`periodic_problem` -- a unit cell with periodic ties for a macroscopic displacement
+  gradient ``H`` (the homogenisation, seed Eqs. 9-12).
+
+Units are SI (m, T, A/m, Pa). Measures are those of :mod:`lattices.measures`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+import rodmag as rm
+
+from . import supports
+from .build import build_cylinder_network, build_network
+from .cylinder import CylinderGeometry
+from .measures import CylinderMeasures, EdgeMeasures, cylinder_measures, edge_measures
+from .tiling import BOUNDARY_NAMES, LatticeGeometry, tile
+
+__all__ = ["LatticeProblem", "PeriodicCell", "planar_problem", "cylinder_problem",
+           "periodic_problem", "as_field"]
+
+
+def as_field(value) -> rm.Field | None:
+    """None, a :class:`rodmag.Field`, or a uniform field from a 3-vector in T."""
+    if value is None or isinstance(value, rm.Field):
+        return value
+    return rm.UniformField(value)
+
+
+def _strain(name: str, value) -> float | None:
+    if value is None:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number (a strain) or None, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class LatticeProblem:
+    """A lattice as a rod problem (build with :func:`planar_problem` / :func:`cylinder_problem`).
+
+    network : rodmag.Network, with supports and prescribed displacements; rod k is rib k.
+    field : rodmag.Field or None, the applied field at load factor 1 (T).
+    geometry : LatticeGeometry (planar) or CylinderGeometry (wrapped).
+    node_sets : mapping str -> (k,) int network node ids: the boundary sides (planar:
+        ``left right bottom top``; wrapped: ``bottom_ring top_ring``) and ``nodes`` (the network
+        id of every lattice node).
+    """
+
+    network: rm.Network
+    field: rm.Field | None
+    geometry: LatticeGeometry | CylinderGeometry
+    node_sets: Mapping[str, np.ndarray]
+    parameters: Mapping = field(default_factory=dict)
+
+    @property
+    def wrapped(self) -> bool:
+        return isinstance(self.geometry, CylinderGeometry)
+
+    def measure(self, positions) -> EdgeMeasures | CylinderMeasures:
+        """Measures of a state given by node positions (n_nodes, 3) m."""
+        x = np.asarray(positions, dtype=float)
+        if self.wrapped:
+            return cylinder_measures(x, self.geometry, self.node_sets["nodes"])
+        return edge_measures(x - self.network.reference_positions, self.node_sets)
+
+    def solve(self, **kwargs) -> rm.SolveResult:
+        """``rodmag.solve(network, field, **kwargs)``."""
+        return rm.solve(self.network, self.field, **kwargs)
+
+
+def planar_problem(
+    geometry: LatticeGeometry,
+    material: rm.Material,
+    *,
+    elements_per_strut: int = 8,
+    magnetization=None,
+    field=None,
+    rollers=("left", "bottom"),
+    roller: str = "symmetry",
+    top_strain=None,
+    rigid_end_length=0.0,
+) -> LatticeProblem:
+    """A planar lattice on rollers, in its plane.
+
+    Parameters
+    ----------
+    geometry : LatticeGeometry
+    material : rodmag.Material
+    elements_per_strut : int >= 1
+    magnetization : pattern, function, (n_ribs, 3) array A/m, or None
+    field : None, rodmag.Field or (3,) float, T
+    rollers : sequence of side names (``left right bottom top``)
+        Sides on rollers (normal x on left/right, y on bottom/top) of variant ``roller``.
+    roller : ``"symmetry"`` | ``"plain"`` (see :mod:`lattices.supports`)
+    top_strain : float or None
+        The top nodes' ``u_y`` prescribed as ``top_strain * height`` (scaled by the load factor);
+        with ``roller="symmetry"`` they also keep ``rz = 0`` (a flat platen).
+    rigid_end_length : float (m) or ``"joint"``
+        Rigid end zones at joints (:func:`lattices.rigid_end_lengths`).
+    """
+    if not isinstance(geometry, LatticeGeometry):
+        raise TypeError(f"geometry must be a LatticeGeometry, got {type(geometry).__name__}")
+    supports.check_choice("roller", roller, supports.ROLLER_VARIANTS)
+    if isinstance(rollers, str):
+        rollers = (rollers,)
+    rollers = tuple(rollers)
+    for side in rollers:
+        supports.check_choice("roller side", side, BOUNDARY_NAMES)
+    top_strain = _strain("top_strain", top_strain)
+    net, sets = build_network(geometry, material, elements_per_strut=elements_per_strut,
+                              magnetization=magnetization, rigid_end_length=rigid_end_length)
+    supports.constrain_in_plane(net)
+    for side in rollers:
+        supports.roller(net, sets[side], supports.ROLLER_SIDES[side], roller)
+    if top_strain is not None:
+        supports.platen(net, sets["top"], "y", top_strain * geometry.height,
+                        fix_rotation="rz" if roller == "symmetry" else None)
+    params = dict(kind="planar", elements_per_strut=elements_per_strut, rollers=rollers,
+                  roller=roller, top_strain=top_strain, rigid_end_length=rigid_end_length)
+    return LatticeProblem(net, as_field(field), geometry, MappingProxyType(sets),
+                          MappingProxyType(params))
+
+
+def cylinder_problem(
+    geometry: CylinderGeometry,
+    material: rm.Material,
+    *,
+    elements_per_strut: int = 8,
+    magnetization=None,
+    field=None,
+    axial_strain=None,
+) -> LatticeProblem:
+    """A wrapped lattice with its bottom ring clamped.
+
+    Parameters
+    ----------
+    geometry : CylinderGeometry
+    material : rodmag.Material
+    elements_per_strut : int >= 1
+    magnetization : pattern, function, (n_ribs, 3) array A/m (planar frame), or None
+    field : None, rodmag.Field or (3,) float, T (the paper's S6: ``(0, 0, 0.04)``, axial)
+    axial_strain : float or None
+        The top ring's ``u_z`` prescribed as ``axial_strain * length`` (scaled by the load
+        factor); its other DOFs stay free.
+    """
+    if not isinstance(geometry, CylinderGeometry):
+        raise TypeError(f"geometry must be a CylinderGeometry, got {type(geometry).__name__}")
+    axial_strain = _strain("axial_strain", axial_strain)
+    net, sets = build_cylinder_network(geometry, material, elements_per_strut, magnetization)
+    supports.clamp(net, sets["bottom_ring"])
+    if axial_strain is not None:
+        supports.platen(net, sets["top_ring"], "z", axial_strain * geometry.length)
+    params = dict(kind="cylinder", elements_per_strut=elements_per_strut,
+                  axial_strain=axial_strain)
+    return LatticeProblem(net, as_field(field), geometry, MappingProxyType(sets),
+                          MappingProxyType(params))
+
+
+@dataclass(frozen=True, eq=False)
+class PeriodicCell:
+    """A unit cell as a periodic rod network (build a new one per load case)."""
+
+    geometry: LatticeGeometry
+    volume: float  # m^3
+    pairs: np.ndarray  # (n_pairs, 2) network ids (follower, master)
+    pair_vectors: np.ndarray  # (n_pairs, 2) X_s - X_m, m
+    pinned: int
+
+
+def periodic_problem(cell, material, H=None, *, elements_per_strut: int = 8,
+                     magnetization=None, rigid_end_length=0.0):
+    """``(network, PeriodicCell)``: the unit cell tied in periodic pairs for the macroscopic
+    displacement gradient ``H`` (2, 2): ``u_s = u_m + H (X_s - X_m)``, equal rotations; one
+    master node pinned against translation; every untied node kept in the plane."""
+    geo = tile(cell, 1, 1, placement="inclined_midlength")
+    net, sets = build_network(geo, material, elements_per_strut, magnetization,
+                              rigid_end_length)
+    X = net.reference_positions
+    tol = cell.tolerance
+    pairs = []
+    for a_name, b_name, axis in (("left", "right", 1), ("bottom", "top", 0)):
+        masters, followers = sets[a_name], sets[b_name]
+        if len(masters) != len(followers):
+            raise ValueError(f"the {a_name} and {b_name} sides of the cell do not match")
+        for f in followers:
+            d = np.abs(X[masters, axis] - X[f, axis])
+            k = int(np.argmin(d))
+            if d[k] > tol:
+                raise ValueError(f"node {f} on the {b_name} side has no periodic partner")
+            pairs.append((int(f), int(masters[k])))
+    pairs = np.array(pairs, dtype=np.int64)
+    vec = X[pairs[:, 0], :2] - X[pairs[:, 1], :2]
+    H = np.zeros((2, 2)) if H is None else np.asarray(H, dtype=float)
+    if H.shape != (2, 2) or not np.all(np.isfinite(H)):
+        raise ValueError(f"H must be a finite (2, 2) displacement gradient, got {H!r}")
+    followers = set(pairs[:, 0].tolist())
+    supports.constrain_in_plane(net, [n for n in range(net.n_nodes) if n not in followers])
+    for (f, m), v in zip(pairs, vec):
+        net.tie(int(f), int(m), offset=np.r_[H @ v, 0.0])
+    pinned = int(sets["left"][0])
+    net.fix(pinned, "x", "y")
+    V = geo.width * geo.height * cell.depth
+    return net, PeriodicCell(geo, V, pairs, vec, pinned)
