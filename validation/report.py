@@ -611,7 +611,7 @@ def _targets(rep: _Report) -> list[str]:
 # ---------------------------------------------------------------------------- HTML
 def markdown_to_html(md: str, title: str = "rodmag validation report") -> str:
     """Markdown (CommonMark with tables, rendered by markdown-it-py) as a standalone HTML page."""
-    body = MarkdownIt("commonmark").enable("table").render(md)
+    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(md)
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
             "</title><style>body{font-family:sans-serif;max-width:1200px;margin:auto;"
             "padding:1em}table{border-collapse:collapse;font-size:90%;margin:0.5em 0}"

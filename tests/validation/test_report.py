@@ -2,24 +2,57 @@
 
 import pytest
 
-from validation.report import markdown_to_html, run_validation
+from validation import report
+from validation.report import code_version, markdown_to_html, run_validation
 
 
 def test_markdown_to_html_tables_and_images():
-    html = markdown_to_html("# T\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n![c](x.png)\n")
+    html = markdown_to_html("# T\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n![c](x.png)\n"
+                            "\n- **bold** and `code` <script>\n")
     assert "<h1>T</h1>" in html and "<td>1</td>" in html and '<img src="x.png"' in html
+    assert "<strong>bold</strong>" in html and "<code>code</code>" in html
+    assert "<script>" not in html.split("</style>")[1]  # raw HTML is escaped (commonmark)
+
+
+def test_code_version_finds_the_working_directory_checkout(tmp_path, monkeypatch):
+    import subprocess
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    (tmp_path / "f").write_text("x")
+    subprocess.run(["git", "-C", str(tmp_path), "add", "f"], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t",
+                    "commit", "-q", "-m", "m"], check=True)
+    head = subprocess.run(["git", "-C", str(tmp_path), "rev-parse", "HEAD"], check=True,
+                          capture_output=True, text=True).stdout.strip()
+    monkeypatch.chdir(tmp_path)
+    assert code_version()["git"].startswith(head)
+
+
+def test_a_failing_study_is_a_finding(tmp_path, monkeypatch):
+    def boom(rep, quick):
+        raise RuntimeError("the study broke")
+
+    for name in ("_s7_section", "_convergence_section", "_unit_cell_section", "_paper_section"):
+        monkeypatch.setattr(report, name, boom if name == "_s7_section" else
+                            (lambda rep, quick: rep.add("ok", "")))
+    result = run_validation(tmp_path, quick=True)
+    assert not result.ok and result.failures[0][0] == "S7 cantilevers"
+    text = result.path.read_text()
+    assert "## Studies that failed" in text and "the study broke" in text
 
 
 @pytest.mark.slow
 def test_quick_report(tmp_path):
-    md = run_validation(tmp_path, quick=True)
+    result = run_validation(tmp_path, quick=True)
+    assert result.ok, result.failures
+    md = result.path
     assert md == tmp_path / "report.md"
     text = md.read_text()
     for heading in ("## Inputs and code version", "## Targets", "## S7: the four magnetized",
                     "## Mesh convergence", "## The unit cell", "## The paper's studies S1 to S7",
                     "## Differences over 5 % and why"):
         assert heading in text, heading
-    assert "not available" not in text
+    assert "FAILED" not in text
     assert "| B (mT) | quantity | rod (continuum-consistent) | continuum FEM |" in text
     assert "rodmag" in text and "git" in text
     html = (tmp_path / "report.html").read_text()
