@@ -5,6 +5,17 @@ A ``Network`` is built incrementally (``add_node``, ``add_rod``, ``fix``, ``pres
 naming the offending value. Rods that share a node share its position and rotation (a
 rigid joint). Each node carries six degrees of freedom, in this order:
 ``x, y, z`` (displacement, m) and ``rx, ry, rz`` (rotation, rad, spatial axes).
+
+Residual bending flexibility (``Network(residual_bending_flexibility=True)``, the default).
+The two-node element has one curvature per element, so it cannot carry the linear part of
+the bending moment that a shear force produces along it (``m_3' = -n_2``, ``m_2' = n_3``):
+it misses the complementary energy ``L0^3 n_2^2 / (24 EI_3)`` per element and a strut
+bent by its joints is too stiff by about ``1/n^2`` for ``n`` elements (a fixed-guided strut
++6.4 % at 4 elements). MacNeal's correction adds that flexibility to the element's shear
+compliance, ``1/kGA_2 -> 1/kGA_2 + L0^2/(12 EI_3)`` (and ``2 <-> 3``), which makes the
+element nodally exact for Timoshenko beams with nodal loads in linear theory. Only the
+constitutive law of the element changes: the SE(3) strain measures (and the exactness of
+constant-strain states such as arcs and helices, which carry no shear force) are untouched.
 """
 
 from __future__ import annotations
@@ -18,13 +29,26 @@ from .element import ElementArrays, _element_strains
 from .sections import Material, Section, stiffness_from
 from .so3 import exp_so3_many
 
-__all__ = ["Network", "Rod", "DOF_NAMES", "RIGID_ZONE_FACTOR"]
+__all__ = ["Network", "Rod", "DOF_NAMES", "RIGID_ZONE_FACTOR", "effective_shear_stiffness"]
 
 #: Names of the six nodal degrees of freedom, in DOF order.
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 #: Stiffness multiplier of the elements of a rigid end zone (relative to the strut's own).
 RIGID_ZONE_FACTOR = 1.0e3
+
+
+def effective_shear_stiffness(CN: np.ndarray, CM: np.ndarray, L0: np.ndarray) -> np.ndarray:
+    """C_N with MacNeal's residual bending flexibility on the shear terms (module docstring).
+
+    CN, CM (n_el, 3) = (EA, kGA_2, kGA_3), (GJ, EI_2, EI_3); L0 (n_el,) m. Returns a copy
+    with ``kGA_2 -> 1 / (1/kGA_2 + L0^2/(12 EI_3))`` and ``kGA_3 -> 1 / (1/kGA_3 + L0^2/(12 EI_2))``.
+    """
+    out = np.array(CN, dtype=float, copy=True)
+    L2 = np.asarray(L0, dtype=float) ** 2 / 12.0
+    out[:, 1] = 1.0 / (1.0 / out[:, 1] + L2 / CM[:, 2])
+    out[:, 2] = 1.0 / (1.0 / out[:, 2] + L2 / CM[:, 1])
+    return out
 
 
 @dataclass(frozen=True)
@@ -86,7 +110,9 @@ class Network:
     ...             magnetization=[1e5, 0, 0])
     """
 
-    def __init__(self):
+    def __init__(self, *, residual_bending_flexibility: bool = True):
+        #: MacNeal's shear-compliance correction of the element (module docstring)
+        self.residual_bending_flexibility = bool(residual_bending_flexibility)
         self._X: list[np.ndarray] = []
         self._user: list[bool] = []
         self.rods: list[Rod] = []
@@ -430,6 +456,8 @@ class Network:
         factor = np.where(np.array(self._rigid), RIGID_ZONE_FACTOR, 1.0)[:, None]
         CN = factor * np.array([c[0] for c in per_rod])[rod_of]
         CM = factor * np.array([c[1] for c in per_rod])[rod_of]
+        if self.residual_bending_flexibility:
+            CN = effective_shear_stiffness(CN, CM, L0)
         area = np.array([r.section.area for r in self.rods])[rod_of]
         M = np.array([r.magnetization for r in self.rods])[rod_of]
         is_global = np.array([r.magnetization_frame == "global" for r in self.rods])[rod_of]

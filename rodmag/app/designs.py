@@ -24,7 +24,7 @@ Parameters (defaults in :data:`DEFAULTS`)
     ``strain``                  applied strain of the top edge (planar: u_y = strain H) or of
                                 the top ring (wrapped: u_z = strain L); ``None``: none
     ``model``                   magnetic model, ``"continuum"`` or ``"rotation"``
-    ``elements_per_strut``      rod elements per rib
+    ``elements_per_strut``      rod elements per rib (default 8: <= 0.5 % error, see README)
     ``steps``                   load increments (cut automatically on failure)
     ``roller``                  planar rollers ``"symmetry"`` or ``"plain"``
                                 (:mod:`lattices.supports`)
@@ -117,7 +117,8 @@ PARAMETERS = MappingProxyType({
                  "or 0 with a strain", optional=True),
     "strain": Key("number", None, doc="applied top-edge / top-ring strain", optional=True),
     "model": Key("str", "continuum", choices=MODELS, doc="magnetic model"),
-    "elements_per_strut": Key("int", 4, doc="rod elements per rib", minimum=1,
+    # 8: at most 0.5 % discretisation error on nu at 20 % and on the S4 displacements
+    "elements_per_strut": Key("int", 8, doc="rod elements per rib", minimum=1,
                               integral_floats=True),
     "steps": Key("int", 1, doc="load increments", minimum=1, integral_floats=True),
     "roller": Key("str", "symmetry", choices=ROLLERS, doc="planar roller variant"),

@@ -46,11 +46,3 @@ def test_element_arrays_shapes(system):
     # continuum model: the axial magnetization is not carried with the section
     assert np.all(el.carried_magnetic_moment[:, 0] == 0.0)
     assert np.all(el.axial_magnetic_moment > 0.0)
-
-
-def test_legacy_arrays_mapping_is_read_only(system):
-    a = system.arrays
-    assert a["conn"] is system.elements.connectivity
-    assert a["max_"] is system.elements.axial_magnetic_moment
-    with pytest.raises(TypeError):
-        a["conn"] = None

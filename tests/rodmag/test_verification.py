@@ -19,12 +19,38 @@ def test_magnetic_cantilever_matches_elastica_with_second_order_rate(model, load
     sizes = [12, 25, 50]
     for n in sizes:
         c, field = magnetic_cantilever(load, n)
+        # the bare element (its O(h^2) rate); with the residual bending flexibility the
+        # continuum model (a dead end force) is nodally exact to the extensible/shearable
+        # floor ~1e-6, see test_residual_bending_flexibility_makes_end_loaded_cantilever_exact
+        c.network.residual_bending_flexibility = False
         res = rm.solve(c.network, field, magnetic_model=model)
         assert res.converged, res.message
         errors.append(np.linalg.norm(res.position(c.tip)[:2] / LENGTH - ref.tip))
     assert errors[-1] < 1e-4  # tip error below 1e-4 L with 50 elements
     rate = -np.polyfit(np.log(sizes), np.log(errors), 1)[0]
     assert rate > 1.8, (errors, rate)
+
+
+@pytest.mark.parametrize("load", [1.0, 10.0])
+def test_residual_bending_flexibility_makes_end_loaded_cantilever_exact(load):
+    """Continuum model = dead end force: the corrected element is (nearly) nodally exact.
+
+    12 elements: tip error vs the elastica below 1e-5 L (the bare element: ~5e-4 L to 1.3e-3 L);
+    what remains is the rod's own extensibility and shear (EI / (EA L^2) ~ 1e-6), not the mesh.
+    The rotation model (a distributed couple, no shear force) is unaffected by the correction.
+    """
+    ref = magnetic_elastica(load)
+    err = {}
+    for rbf in (False, True):
+        for model in ("continuum", "rotation"):
+            c, field = magnetic_cantilever(load, 12)
+            c.network.residual_bending_flexibility = rbf
+            res = rm.solve(c.network, field, magnetic_model=model)
+            assert res.converged, res.message
+            err[rbf, model] = np.linalg.norm(res.position(c.tip)[:2] / LENGTH - ref.tip)
+    assert err[True, "continuum"] < 1e-5
+    assert err[True, "continuum"] < 0.02 * err[False, "continuum"]
+    assert err[True, "rotation"] == pytest.approx(err[False, "rotation"], rel=1e-6)
 
 
 def test_load_ten_from_rest_in_one_call_with_few_iterations():
@@ -94,15 +120,22 @@ def test_tip_force_convergence_rate_includes_the_clamp():
     sec = slender_section()
     EI = MAT.young_modulus * sec.I3
     ref = magnetic_elastica(load)
-    errors = []
+    errors, corrected = [], []
     sizes = [10, 20, 40]
     for n in sizes:
-        c = rm.cantilever(LENGTH, sec, MAT, elements=n)
-        c.network.add_force(c.tip, force=[0, load * EI / LENGTH**2, 0])
-        res = rm.solve(c.network)
-        errors.append(np.linalg.norm(res.position(c.tip)[:2] / LENGTH - ref.tip))
+        for rbf, out in ((False, errors), (True, corrected)):
+            c = rm.cantilever(LENGTH, sec, MAT, elements=n)
+            c.network.residual_bending_flexibility = rbf
+            c.network.add_force(c.tip, force=[0, load * EI / LENGTH**2, 0])
+            res = rm.solve(c.network)
+            out.append(np.linalg.norm(res.position(c.tip)[:2] / LENGTH - ref.tip))
+    # the bare element: second order
     rate = -np.polyfit(np.log(sizes), np.log(errors), 1)[0]
     assert 1.8 < rate < 2.5, (errors, rate)
+    # with the residual bending flexibility (default): at the rod's extensible/shearable
+    # floor (~3e-6 L) already with 10 elements, where the bare element is at ~1e-3 L
+    assert max(corrected) < 1e-5, corrected
+    assert corrected[0] < 0.02 * errors[0], (corrected, errors)
 
 
 # ---------------------------------------------------------------- Newton

@@ -7,6 +7,7 @@ import pytest
 
 import lattices as lt
 import rodmag as rm
+from lattices import supports
 from validation import planar, plotting
 from validation.references import gibson_ashby_poisson_ratios, gibson_ashby_young_modulus_y
 
@@ -125,7 +126,7 @@ def _full_network(cell, nx, ny, ne, x_split):
     for i in range(net.n_nodes):
         net.fix(i, "z", "rx", "ry")
     for i in geo.boundary["bottom"]:
-        planar.apply_roller(net, [ids[i]], "y", "symmetry")
+        supports.roller(net, [ids[i]], "y", "symmetry")
     return net
 
 
