@@ -101,6 +101,7 @@ def planar_problem(
     roller: str = "symmetry",
     top_strain=None,
     rigid_end_length=0.0,
+    network: rm.Network | None = None,
 ) -> LatticeProblem:
     """A planar lattice on rollers, in its plane.
 
@@ -119,6 +120,8 @@ def planar_problem(
         with ``roller="symmetry"`` they also keep ``rz = 0`` (a flat platen).
     rigid_end_length : float (m) or ``"joint"``
         Rigid end zones at joints (:func:`lattices.rigid_end_lengths`).
+    network : rodmag.Network, optional
+        An empty network to build into (e.g. ``rm.Network(residual_bending_flexibility=False)``).
     """
     if not isinstance(geometry, LatticeGeometry):
         raise TypeError(f"geometry must be a LatticeGeometry, got {type(geometry).__name__}")
@@ -129,8 +132,11 @@ def planar_problem(
     for side in rollers:
         supports.check_choice("roller side", side, BOUNDARY_NAMES)
     top_strain = _strain("top_strain", top_strain)
+    if network is not None and network.n_nodes:
+        raise ValueError(f"network must be empty, it has {network.n_nodes} nodes")
     net, sets = build_network(geometry, material, elements_per_strut=elements_per_strut,
-                              magnetization=magnetization, rigid_end_length=rigid_end_length)
+                              magnetization=magnetization, rigid_end_length=rigid_end_length,
+                              network=network)
     supports.constrain_in_plane(net)
     for side in rollers:
         supports.roller(net, sets[side], supports.ROLLER_SIDES[side], roller)
