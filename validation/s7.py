@@ -52,6 +52,7 @@ from scipy.optimize import brentq
 
 import rodmag as rm
 
+from .convergence import observed_rate, richardson
 from .elastica import magnetic_elastica
 from .fem import Dirichlet, FEMProblem, NeoHookeanMagnet, SolverOptions, box_mesh, clamp
 from .fem.cantilever import face_kinematics
@@ -449,41 +450,7 @@ class S7Convergence:
     wall_times: np.ndarray
     n_dofs: np.ndarray
     labels: tuple = ()
-
-
-def richardson(sizes, values):
-    """Richardson extrapolation of values (k,) on element sizes (k,) (decreasing, k >= 3).
-
-    Fits v = v0 + C h^p through the three finest points (p from a root of the ratio equation,
-    0.3 < p < 8); returns (v0, p). Falls back to (finest value, nan) when the last three values
-    are not monotone with decreasing increments.
-    """
-    h = np.asarray(sizes, float)
-    v = np.asarray(values, float)
-    if v.size < 3:
-        return float(v[-1]), math.nan
-    (h1, h2, h3), (v1, v2, v3) = h[-3:], v[-3:]
-    d1, d2 = v2 - v1, v3 - v2
-    if d1 == 0 or d2 == 0 or np.sign(d1) != np.sign(d2) or abs(d2) >= abs(d1):
-        return float(v3), math.nan
-    target = d1 / d2
-
-    def g(p):
-        return (h1**p - h2**p) / (h2**p - h3**p) - target
-
-    try:
-        p = brentq(g, 0.3, 8.0)
-    except ValueError:
-        return float(v3), math.nan
-    C = d2 / (h3**p - h2**p)
-    return float(v3 - C * h3**p), float(p)
-
-
-def _rate(sizes, errors):
-    ok = errors > 0
-    if ok.sum() < 2:
-        return math.nan
-    return float(-np.polyfit(np.log(np.asarray(sizes, float)[ok]), np.log(errors[ok]), 1)[0])
+    reference_error: float = math.nan  # FEM: error estimate of the extrapolation, rad
 
 
 def rod_convergence(params: S7Parameters | None = None, case: str = "bend_up",
@@ -505,8 +472,8 @@ def rod_convergence(params: S7Parameters | None = None, case: str = "bend_up",
     vals = np.array(vals[:-1])
     err = np.abs(vals - ref) / abs(ref)
     return S7Convergence("rod_continuum", case, B, np.asarray(elements), vals, float(ref), err,
-                         _rate(elements, err), np.array(times[:-1]),
-                         6 * (np.asarray(elements) + 1))
+                         observed_rate(1.0 / np.asarray(elements, float), err),
+                         np.array(times[:-1]), 6 * (np.asarray(elements) + 1))
 
 
 def fem_convergence(params: S7Parameters | None = None, case: str = "bend_up",
@@ -530,7 +497,10 @@ def fem_convergence(params: S7Parameters | None = None, case: str = "bend_up",
         dofs.append(nd)
     vals = np.array(vals)
     sizes = np.array([m[0] for m in meshes])
-    ref, _ = richardson(1.0 / sizes, vals)
+    rich = richardson(1.0 / sizes, vals)
+    ref = rich.extrapolated
     err = np.abs(vals - ref) / abs(ref)
-    return S7Convergence("fem", case, B, sizes, vals, ref, err, _rate(sizes, err),
-                         np.array(times), np.array(dofs), tuple(str(m) for m in meshes))
+    return S7Convergence("fem", case, B, sizes, vals, ref, err, observed_rate(1.0 / sizes, err),
+                         np.array(times), np.array(dofs), tuple(str(m) for m in meshes),
+                         reference_error=float(abs(rich.extrapolated - vals[-1])
+                                               if not rich.monotone else rich.error_estimate))

@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from validation import s7
@@ -68,9 +67,3 @@ def test_fem_bending_sign():
     M = p.material.magnetization
     conv, d, R, *_ = s7.fem_cantilever(p, (-M, 0, 0), (0, 0, 0.004), divisions=(4, 2, 1))
     assert conv and d[2] < 0 and math.atan2(R[2, 0], R[0, 0]) < 0
-
-
-def test_richardson_recovers_a_power_law():
-    h = np.array([0.4, 0.2, 0.1])
-    v0, p = s7.richardson(h, 3.0 + 0.5 * h**2)
-    assert v0 == pytest.approx(3.0, abs=1e-12) and p == pytest.approx(2.0, rel=1e-8)
