@@ -28,8 +28,8 @@ import numpy as np
 from markdown_it import MarkdownIt
 
 from . import cylinder as cy
+from . import discretisation, s7
 from . import planar as pl
-from . import s7
 from . import unit_cell as uc
 from .paper import PAPER, PAPER_S3, PAPER_S6
 from .plotting import subplots
@@ -135,6 +135,29 @@ class _Report:
             self.add(f"**{title}: FAILED** ({exc.__class__.__name__}: {exc})", "",
                      "```", traceback.format_exc(limit=3).strip(), "```", "")
         self.timings.append((title, time.perf_counter() - t0))
+
+
+# ---------------------------------------------------------------------------- discretisation
+def _discretisation_section(rep: _Report, quick: bool):
+    rep.add("## Discretisation error of the rod network where sweeps run", "",
+            "Elements per strut against the Richardson value of the corrected element's three "
+            "finest meshes (`validation.discretisation`). *plain*: the SE(3) element alone; "
+            "*corrected*: with the residual bending flexibility (MacNeal's shear-compliance "
+            "correction, the default). The design evaluator uses 8 elements per strut.", "")
+    rows = []
+    for d in discretisation.discretisation_study(quick=quick):
+        for n, a, b in zip(d.elements, d.relative_error("plain"), d.relative_error("corrected"),
+                           strict=True):
+            rows.append((d.quantity, n, _pct(a), _pct(b)))
+        rows.append((d.quantity, "reference", _f(d.reference, 6),
+                     f"+/- {_f(d.reference_error, 2)}"))
+        at8 = dict(zip(d.elements.tolist(), d.relative_error("corrected"), strict=True)).get(8)
+        if at8 is not None:
+            rep.targets.append((f"{d.quantity}: discretisation error at the design default (8 "
+                                "elements per strut)", _pct(at8), "0.5 %",
+                                "met" if abs(at8) <= 0.005 else "missed"))
+    rep.add(*_table(["quantity", "elements per strut", "plain element", "corrected element"],
+                    rows))
 
 
 # ---------------------------------------------------------------------------- S7
@@ -287,6 +310,14 @@ def _convergence_section(rep: _Report, quick: bool):
     axes[1].grid(alpha=0.3)
     rep.figure(fig, "convergence_s7.png", "Mesh convergence of the rod (left) and of the "
                                           "continuum (right) on the S7 bending cantilever")
+    rel = _rel(rod_b.reference, fem_b.reference)
+    fem_err = fem_b.reference_error / abs(fem_b.reference)
+    rep.targets.append(("S7 bend_up tip rotation at the largest field: converged rod vs the "
+                        "extrapolated continuum (its own error estimate beside)",
+                        f"{_pct(rel)} (continuum +/- {100 * fem_err:.2f} %)", "2 %",
+                        "met" if abs(rel) + fem_err <= 0.02 else
+                        ("met within the continuum's error" if abs(rel) - fem_err <= 0.02
+                         else "missed")))
     rows = [("rod", f"{n} el.", _f(np.degrees(v), 7), _pct(e), f"{t:.4f}", d)
             for n, v, e, t, d in zip(rod_b.sizes, rod_b.values, rod_b.errors, rod_b.wall_times,
                                      rod_b.n_dofs, strict=True)]
@@ -647,6 +678,7 @@ def run_validation(out_dir, quick: bool = False) -> ValidationReport:
     body.section("S7 cantilevers", _s7_section, quick)
     body.section("Mesh convergence", _convergence_section, quick)
     body.section("Unit cell", _unit_cell_section, quick)
+    body.section("Discretisation", _discretisation_section, quick)
     body.section("Paper's studies", _paper_section, quick)
     targets_block = _targets(body)
     _discussion(body)
