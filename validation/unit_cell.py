@@ -2,9 +2,12 @@
 
 Both models describe one object, the lattice of :mod:`lattices` for a single period
 (``lattices.tile(cell, 1, 1)``, default placement): the rod network has one rod per rib; the
-continuum mesh is the solid ``lattices.lattice_polygon`` (struts of width t, round joint fills)
-voxelised on a rectangular grid aligned with the box (cells of about ``element_size``, chosen so
-that the box sides x = 0, x = W, y = 0, y = H are grid lines) and extruded over the depth.
+continuum mesh is the solid ``lattices.lattice_polygon`` (struts of width t, round joint fills,
+optionally filleted re-entrant corners of radius ``fillet_radius``), meshed body-fitted with
+gmsh quadrilaterals of about ``element_size`` (``validation.fem.gmsh_mesh``, 9-node quads with
+their mid-side nodes on the arcs) and extruded over the depth into Q2 hexahedra; ``mesh="voxel"``
+voxelises it instead on a rectangular grid aligned with the box (a staircase cross-check whose
+convergence is not monotone).
 
 Boundary conditions (the same in both models)
     *Out of plane.* Rod: z, rx, ry fixed at every node (a planar problem). FEM: the mesh covers
@@ -21,14 +24,20 @@ Boundary conditions (the same in both models)
     nodes get u_y prescribed and rz = 0 (on a symmetry line the rib stays straight).
     *Right (x = W), and top in S4.* Free. In S4 the top rib is a whole rib (not clipped).
 
-Magnetization (S4): the paper's pattern (inclined ribs only); each FEM element takes the
+Magnetization (S4): the paper's pattern (inclined ribs only). Body-fitted meshes: the solid is
+cut at every joint along the bisectors of angularly consecutive ribs, so each rib owns a region
+(its strut and its share of the joints) meshed on its own, and each element takes its rib's
+magnetization (the interface is resolved by the mesh). Voxel meshes: each element takes the
 magnetization of the rib whose centreline is nearest to its centroid.
 
 Measured quantities
     right-edge displacement: rod u_x of the cut-end node on x = W; FEM area-averaged u_x of the
     cut face x = W. top-edge displacement (S4): rod mean u_y of the two top vertices; FEM mean
-    u_y of the nodes within t/2 (in plane) of those vertices. Poisson's ratio (S1): the secant
-    -(u_right / W) / eps.
+    u_y at those vertices (the interpolated field, averaged over the depth). Poisson's ratio
+    (S1): the secant -(u_right / W) / eps.
+
+Converged continuum reference: :func:`continuum_reference` solves a sequence of element sizes
+and Richardson-extrapolates every measured value (``validation.convergence``).
 """
 
 from __future__ import annotations
@@ -42,19 +51,34 @@ import numpy as np
 import lattices as lt
 import rodmag as rm
 
-from .fem import Dirichlet, FEMProblem, NeoHookeanMagnet, SolverOptions, mesh_extruded_quads
-from .fem.cantilever import face_kinematics
 from .convergence import richardson
+from .fem import (
+    Dirichlet,
+    FEMProblem,
+    HexMesh,
+    NeoHookeanMagnet,
+    SolverOptions,
+    extrude_quads,
+    lattice_quads,
+    mesh_extruded_quads,
+)
+from .fem.cantilever import face_kinematics
+from .fem.gmsh_mesh import element_ribs
+from .fem.probe import evaluate_at
 
 __all__ = [
     "UnitCellParameters", "UnitCellResult", "UnitCellConvergence", "unit_cell_geometry",
     "rod_unit_cell", "fem_unit_cell", "compare_unit_cell", "unit_cell_convergence",
-    "voxel_mesh", "WIDTHS",
+    "voxel_mesh", "WIDTHS", "MESH_KINDS", "fem_mesh", "ContinuumReference",
+    "continuum_reference",
 ]
 
 #: strut widths (m): slender t/l = 0.1, stocky t/l = 0.25 for each cell
 WIDTHS = {"mechanical": {"slender": 0.2e-3, "stocky": 0.5e-3},
           "magnetic": {"slender": 0.4e-3, "stocky": 1.0e-3}}
+
+#: continuum mesh kinds: body-fitted gmsh quadrilaterals (the reference) or voxels (a check)
+MESH_KINDS = ("body_fitted", "voxel")
 
 
 @dataclass(frozen=True)
@@ -67,7 +91,15 @@ class UnitCellParameters:
     strain : S1 top-edge strain; field : S4 field along +y, T
     strains : S1 strains at which both models are compared (the last is ``strain``)
     rod_elements : flexible elements per strut; rod_steps : rod increments per comparison point
-    element_size : FEM grid size, m (default t/4); fem_steps : FEM load increments
+    element_size : FEM element size, m (default t/4); fem_steps : FEM load increments
+    mesh : "body_fitted" (default: gmsh quadrilaterals following the strut edges, round joints
+        and fillets, ``validation.fem.gmsh_mesh``) or "voxel" (a staircase cross-check)
+    fillet_radius : m, radius of the fillets in the re-entrant corners of the continuum solid
+        (0: sharp corners; body-fitted meshes only)
+    n_depth : Q2 element layers through the (half) depth
+    cell : optional lattices cell (ReEntrant, Hexagonal, ... any angle) giving the shape
+        (h, l, alpha); its t and depth are replaced by this object's ``t`` and ``depth``.
+        None: the paper's cell of ``kind``.
     """
 
     kind: str = "mechanical"
@@ -83,10 +115,25 @@ class UnitCellParameters:
     rod_steps: int = 4
     element_size: float | None = None
     fem_steps: int = 4
+    mesh: str = "body_fitted"
+    fillet_radius: float = 0.0
+    n_depth: int = 1
+    cell: lt.HoneycombCell | None = None
 
     def __post_init__(self):
         if self.kind not in ("mechanical", "magnetic"):
             raise ValueError(f"kind must be 'mechanical' or 'magnetic', got {self.kind!r}")
+        if self.mesh not in MESH_KINDS:
+            raise ValueError(f"mesh must be one of {MESH_KINDS}, got {self.mesh!r}")
+        if not (math.isfinite(self.fillet_radius) and self.fillet_radius >= 0):
+            raise ValueError(f"fillet_radius must be a length >= 0 (m), got {self.fillet_radius!r}")
+        if self.fillet_radius > 0 and self.mesh == "voxel":
+            raise ValueError("fillet_radius needs mesh='body_fitted' (a voxel mesh has no fillets)")
+        if int(self.n_depth) != self.n_depth or self.n_depth < 1:
+            raise ValueError(f"n_depth must be a positive integer, got {self.n_depth!r}")
+        if self.cell is not None and not isinstance(self.cell, lt.HoneycombCell):
+            raise TypeError(f"cell must be a lattices cell (ReEntrant, Hexagonal, ...), got "
+                            f"{type(self.cell).__name__}")
         for k in ("t", "depth", "shear_modulus", "bulk_modulus", "strain", "field"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
@@ -104,12 +151,20 @@ class UnitCellParameters:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
         d["element_size"] = self.h
         d["strains"] = list(self.strains)
+        if self.cell is not None:
+            c = self.cell
+            d["cell"] = {"family": c.family, "h": c.h, "l": c.l, "alpha": c.alpha}
         return d
 
 
 def unit_cell_geometry(params: UnitCellParameters) -> lt.LatticeGeometry:
-    cell = (lt.paper_mechanical_cell(t=params.t, depth=params.depth) if params.kind == "mechanical"
-            else lt.paper_magnetic_cell(t=params.t, depth=params.depth))
+    """The single period of ``params``'s cell (``lattices.tile(cell, 1, 1)``)."""
+    if params.cell is not None:
+        cell = replace(params.cell, t=params.t, depth=params.depth)
+    elif params.kind == "mechanical":
+        cell = lt.paper_mechanical_cell(t=params.t, depth=params.depth)
+    else:
+        cell = lt.paper_magnetic_cell(t=params.t, depth=params.depth)
     return lt.tile(cell, 1, 1)
 
 
@@ -215,27 +270,63 @@ def _segment_distance(p, a, b):
     return np.linalg.norm(p[:, None, :] - q, axis=-1)  # (n_points, n_ribs)
 
 
-def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = None):
-    """Continuum comparison (same outputs as :func:`rod_unit_cell`)."""
+def fem_mesh(params: UnitCellParameters, element_size: float | None = None,
+             refinements: int = 0) -> tuple[HexMesh, np.ndarray]:
+    """The continuum mesh of ``params``'s cell: half the depth (0 <= z <= depth/2), clipped to
+    the box at the bottom (and at the top in S1), body-fitted or voxel (``params.mesh``).
+
+    Returns (mesh, element_ribs (n_elements,) int): the rib each element belongs to
+    (body-fitted: the solid is cut along the joint bisectors, so elements never straddle two
+    ribs; voxel: the rib whose centreline is nearest to the element centroid).
+
+    refinements (body-fitted only): the in-plane mesh is made at element_size * 2^refinements
+    and split that many times (nested meshes); the params.n_depth layers through the depth
+    are not split (the fields vary smoothly through the depth; see ``n_depth``)."""
     geo = unit_cell_geometry(params)
     h = params.h if element_size is None else float(element_size)
     W, H, t = geo.width, geo.height, geo.cell.t
-    import shapely
-
-    poly = lt.lattice_polygon(geo)
     top_clip = H if params.kind == "mechanical" else H + t
-    poly = poly.intersection(shapely.box(0.0, 0.0, W, top_clip))
+    half = 0.5 * geo.cell.depth
+    if params.mesh == "voxel":
+        if refinements:
+            raise ValueError("refinements need mesh='body_fitted'")
+        import shapely
+
+        poly = lt.lattice_polygon(geo).intersection(shapely.box(0.0, 0.0, W, top_clip))
+        mesh = voxel_mesh(poly, (0.0, 0.0, W, H), h, half, params.n_depth)
+        cent = mesh.nodes[mesh.elements].mean(axis=1)[:, :2]
+        a, b = geo.nodes[geo.ribs[:, 0]], geo.nodes[geo.ribs[:, 1]]
+        return mesh, np.argmin(_segment_distance(cent, a, b), axis=1)
+    qm = lattice_quads(geo, h, fillet_radius=params.fillet_radius,
+                       clip_box=(0.0, 0.0, W, top_clip), refinements=refinements)
+    return extrude_quads(qm, half, params.n_depth), element_ribs(qm, params.n_depth)
+
+
+def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = None,
+                  refinements: int = 0):
+    """Continuum comparison (same outputs as :func:`rod_unit_cell`).
+
+    Returns a dict with points, right_ux (k,) m, top_uy (k,) m, poisson (k,) (S1), wall_time s
+    (meshing and solves), converged, message, n_dofs, element_size m, n_elements, mesh.
+    """
+    geo = unit_cell_geometry(params)
+    h = params.h if element_size is None else float(element_size)
+    W, H = geo.width, geo.height
     t0 = time.perf_counter()
-    mesh = voxel_mesh(poly, (0.0, 0.0, W, H), h, 0.5 * geo.cell.depth, 1)
+    mesh, ribs_of_element = fem_mesh(params, h, refinements)
     X = mesh.nodes
     tol = 1e-9 * W
     on = lambda ax, v: np.flatnonzero(np.abs(X[:, ax] - v) <= tol)  # noqa: E731
     base = [Dirichlet(on(2, 0.0), 2), Dirichlet(on(0, 0.0), 0), Dirichlet(on(1, 0.0), 1)]
     mat = NeoHookeanMagnet(params.shear_modulus, params.bulk_modulus)
     right = on(0, W)
+    # top-edge measure: u_y at the top vertices (depth average, 3-point Gauss over 0..depth/2)
     verts = geo.nodes[geo.boundary["top"]]
-    near = np.flatnonzero(np.min(np.linalg.norm(X[:, None, :2] - verts[None], axis=2), axis=1)
-                          <= 0.5 * t + 1e-12)
+    half = 0.5 * geo.cell.depth
+    zg = 0.5 * half * (1.0 + np.array([-1.0, 0.0, 1.0]) * math.sqrt(0.6))
+    wg = np.array([5.0, 8.0, 5.0]) / 18.0
+    probes = np.array([[x, y, z] for x, y in verts for z in zg])
+    probe_w = np.tile(wg, len(verts)) / len(verts)
     rows, ok, msg, n_dofs = [], True, "converged", 0
     if params.kind == "mechanical":
         points = np.asarray(params.strains, float)
@@ -247,18 +338,16 @@ def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = No
             ok &= res.converged
             if not res.converged:
                 msg = f"strain {eps:.3g}: {res.message}"
-            rows.append(_fem_measures(mesh, res.displacement, right, near))
+            rows.append(_fem_measures(mesh, res.displacement, right, probes, probe_w))
             n_dofs = problem.n_dofs
     else:
         points = np.array([params.field])
         mag = lt.evaluate_magnetization(geo, lt.paper_pattern())
-        cent = X[mesh.elements].mean(axis=1)[:, :2]
-        a, b = geo.nodes[geo.ribs[:, 0]], geo.nodes[geo.ribs[:, 1]]
-        M = mag[np.argmin(_segment_distance(cent, a, b), axis=1)]
+        M = mag[ribs_of_element]
         problem = FEMProblem(mesh, mat, base, M, (0.0, params.field, 0.0))
         res = problem.solve(SolverOptions(n_steps=params.fem_steps))
         ok, msg = res.converged, res.message
-        rows.append(_fem_measures(mesh, res.displacement, right, near))
+        rows.append(_fem_measures(mesh, res.displacement, right, probes, probe_w))
         n_dofs = problem.n_dofs
     wall = time.perf_counter() - t0
     rows = np.array(rows)
@@ -270,9 +359,10 @@ def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = No
     return out
 
 
-def _fem_measures(mesh, u, right, near):
+def _fem_measures(mesh, u, right, probes, probe_weights):
     d, _ = face_kinematics(mesh, right, u)
-    return float(d[0]), float(np.mean(u[near, 1]))
+    uy = evaluate_at(mesh, u[:, 1], probes)
+    return float(d[0]), float(probe_weights @ uy)
 
 
 # ---------------------------------------------------------------------------- comparison
@@ -361,3 +451,135 @@ def unit_cell_convergence(params: UnitCellParameters, rod_elements=(1, 2, 4, 8, 
     return UnitCellConvergence(qty, np.asarray(rod_elements), rv, rt, np.abs(rv - rref) /
                                abs(rref), fs, fv, np.array(ft), np.array(fd),
                                np.abs(fv - ref) / abs(ref), ref, rate)
+
+
+# ---------------------------------------------------------------------------- converged reference
+@dataclass(frozen=True)
+class ContinuumReference:
+    """The continuum values of one cell on a refinement sequence, and their extrapolation.
+
+    Attributes
+    ----------
+    params : UnitCellParameters (element_size is ignored: ``sizes`` are used)
+    quantities : tuple of str: S1 ``poisson@<strain>`` for each of params.strains (-);
+        S4 ``right_ux`` and ``top_uy`` (m)
+    sizes : (k,) float, m, element sizes (coarse to fine; nested meshes h0 / 2^i when
+        body-fitted)
+    values : (k, n_quantities) float, the quantity on each mesh
+    n_dofs, n_elements : (k,) int
+    wall_times : (k,) float, s, meshing and solving each mesh
+    richardson : tuple of validation.convergence.Richardson, one per quantity
+    converged : bool, every solve reached its full load
+    message : str
+    """
+
+    params: UnitCellParameters
+    quantities: tuple
+    sizes: np.ndarray
+    values: np.ndarray
+    n_dofs: np.ndarray
+    n_elements: np.ndarray
+    wall_times: np.ndarray
+    richardson: tuple
+    converged: bool
+    message: str
+
+    def _index(self, quantity: str) -> int:
+        if quantity not in self.quantities:
+            raise KeyError(f"unknown quantity {quantity!r}; known: {self.quantities}")
+        return self.quantities.index(quantity)
+
+    def value(self, quantity: str) -> float:
+        """Value on the finest mesh."""
+        return float(self.values[-1, self._index(quantity)])
+
+    def extrapolated(self, quantity: str) -> float:
+        """Richardson-extrapolated value (the finest value when not monotone)."""
+        return self.richardson[self._index(quantity)].extrapolated
+
+    def error_estimate(self, quantity: str) -> float:
+        """Relative error estimate of the finest value, |v_fine - v0| / |v0|."""
+        return self.richardson[self._index(quantity)].relative_error
+
+    def rate(self, quantity: str) -> float:
+        """Observed order of convergence p (NaN when not monotone)."""
+        return self.richardson[self._index(quantity)].order
+
+    @property
+    def wall_time(self) -> float:
+        return float(np.sum(self.wall_times))
+
+    def summary(self) -> dict:
+        """{quantity: {value, extrapolated, error_estimate (relative), gci, rate, fitted_rate,
+        monotone, message, sizes, values}} (plain floats and lists, JSON-ready)."""
+        out = {}
+        for j, q in enumerate(self.quantities):
+            r = self.richardson[j]
+            out[q] = {"value": float(self.values[-1, j]), "extrapolated": r.extrapolated,
+                      "error_estimate": r.relative_error, "gci": r.gci, "rate": r.order,
+                      "fitted_rate": r.fitted_rate() if r.monotone else math.nan,
+                      "monotone": r.monotone, "message": r.message,
+                      "sizes": self.sizes.tolist(), "values": self.values[:, j].tolist()}
+        return out
+
+    def table(self) -> str:
+        """A plain-text table: one row per mesh, then the extrapolation of each quantity."""
+        head = f"{'h (mm)':>9} {'dofs':>8} {'time (s)':>9} " + " ".join(
+            f"{q:>14}" for q in self.quantities)
+        lines = [head]
+        scale = [1.0 if q.startswith("poisson") else 1e3 for q in self.quantities]
+        for i, h in enumerate(self.sizes):
+            lines.append(f"{h * 1e3:9.4f} {int(self.n_dofs[i]):8d} {self.wall_times[i]:9.1f} "
+                         + " ".join(f"{self.values[i, j] * scale[j]:14.6f}"
+                                    for j in range(len(self.quantities))))
+        for j, q in enumerate(self.quantities):
+            r = self.richardson[j]
+            lines.append(f"{q}: extrapolated {r.extrapolated * scale[j]:.6f}, order {r.order:.2f}, "
+                         f"error of the finest {100 * r.relative_error:.3f} %, GCI "
+                         f"{100 * r.gci:.3f} % ({r.message})")
+        return "\n".join(lines)
+
+
+def continuum_reference(params: UnitCellParameters, *, base_size: float | None = None,
+                        levels: int = 3) -> ContinuumReference:
+    """Converged continuum values of ``params``'s cell (any family and angle via params.cell).
+
+    Solves ``levels`` meshes of sizes base_size / 2^i (default base_size = t: one Q2 element
+    across a strut on the coarsest mesh); body-fitted meshes are nested (the base mesh split
+    i times), voxel meshes are made afresh.  Each measured value is Richardson-extrapolated
+    (``validation.convergence.richardson``: extrapolated value, observed order, error estimate
+    of the finest mesh, GCI).
+
+    Cost (2 shared cores): S4 t = 1 mm with 3 levels, about 1 min; S1 t = 0.5 mm, ~ minutes
+    (two strains). The finest mesh dominates (about 4x the DOFs of the previous level).
+    """
+    if int(levels) != levels or levels < 3:
+        raise ValueError(f"levels must be an integer >= 3 (Richardson needs three meshes), "
+                         f"got {levels!r}")
+    h0 = params.t if base_size is None else float(base_size)
+    if not (math.isfinite(h0) and h0 > 0):
+        raise ValueError(f"base_size must be a length > 0 (m), got {base_size!r}")
+    nested = params.mesh == "body_fitted"
+    if params.kind == "mechanical":
+        quantities = tuple(f"poisson@{s:g}" for s in params.strains)
+    else:
+        quantities = ("right_ux", "top_uy")
+    sizes, rows, dofs, nel, times, ok, msg = [], [], [], [], [], True, "converged"
+    for i in range(int(levels)):
+        h = h0 / 2**i
+        out = fem_unit_cell(params, element_size=h, refinements=i if nested else 0)
+        sizes.append(h)
+        if params.kind == "mechanical":
+            rows.append(np.asarray(out["poisson"], float))
+        else:
+            rows.append(np.array([out["right_ux"][0], out["top_uy"][0]]))
+        dofs.append(out["n_dofs"])
+        nel.append(out["n_elements"])
+        times.append(out["wall_time"])
+        if not out["converged"]:
+            ok, msg = False, f"h = {h:.4g} m: {out['message']}"
+    values = np.array(rows)
+    sizes = np.array(sizes)
+    rich = tuple(richardson(sizes, values[:, j]) for j in range(values.shape[1]))
+    return ContinuumReference(params, quantities, sizes, values, np.array(dofs), np.array(nel),
+                              np.array(times), rich, ok, msg)

@@ -43,6 +43,11 @@ def test_lattice_mesh_is_all_quads_with_the_solid_area(geo):
                    * c[:, :, 1], axis=1)
     assert np.all(area2 > 0)
     _edge_mids(qm.quads)  # conforming: neighbours share their mid-edge node
+    # rib partition: every rib owns quads; an unpartitioned mesh of the same solid has no ribs
+    assert qm.quad_ribs.shape == (qm.n_quads,)
+    assert set(np.unique(qm.quad_ribs)) == set(range(len(geo.ribs)))
+    whole = lattice_quads(geo, T / 2, clip_box=geo.box, partition=False)
+    assert whole.quad_ribs is None and whole.area == pytest.approx(qm.area, rel=1e-9)
     lo, hi = qm.points.min(axis=0), qm.points.max(axis=0)
     assert np.allclose(lo, geo.box[:2], atol=1e-12) and np.allclose(hi, geo.box[2:], atol=1e-12)
     mesh = extrude_quads(qm, 0.5e-3)

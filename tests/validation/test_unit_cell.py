@@ -47,3 +47,96 @@ def test_rod_and_fem_agree_at_small_strain_for_a_slender_cell():
     fem = uc.fem_unit_cell(p)
     assert fem["converged"]
     assert rod["poisson"][0] == pytest.approx(fem["poisson"][0], rel=0.15)
+
+
+def test_parameters_validate_mesh_options():
+    with pytest.raises(ValueError, match="mesh"):
+        uc.UnitCellParameters(mesh="tet")
+    with pytest.raises(ValueError, match="fillet_radius"):
+        uc.UnitCellParameters(fillet_radius=-1e-4)
+    with pytest.raises(ValueError, match="body_fitted"):
+        uc.UnitCellParameters(mesh="voxel", fillet_radius=1e-4)
+    with pytest.raises(TypeError, match="cell"):
+        uc.UnitCellParameters(cell="hexagonal")
+    with pytest.raises(ValueError, match="levels"):
+        uc.continuum_reference(uc.UnitCellParameters(), levels=2)
+
+
+def test_body_fitted_mesh_of_the_cell_and_its_rib_partition():
+    import lattices as lt
+
+    p = uc.UnitCellParameters(kind="magnetic", t=1e-3)
+    geo = uc.unit_cell_geometry(p)
+    mesh, ribs = uc.fem_mesh(p, p.t)
+    import shapely
+
+    poly = lt.lattice_polygon(geo, quad_segs=128).intersection(
+        shapely.box(0, 0, geo.width, geo.height + p.t))
+    assert mesh.volume() == pytest.approx(poly.area * 0.5 * p.depth, rel=1e-5)
+    assert ribs.shape == (mesh.n_elements,)
+    # every element lies in its rib's region: no element is nearer to a rib sharing no joint
+    cent = mesh.nodes[mesh.elements].mean(axis=1)[:, :2]
+    d = uc._segment_distance(cent, geo.nodes[geo.ribs[:, 0]], geo.nodes[geo.ribs[:, 1]])
+    own = d[np.arange(len(ribs)), ribs]
+    assert np.all(own <= d.min(axis=1) + 0.5 * p.t)
+    assert np.mean(own <= d.min(axis=1) + 1e-12) > 0.9
+    # every rib owns elements; the rib regions tile the solid
+    assert set(np.unique(ribs)) == set(range(len(geo.ribs)))
+    voxel, vribs = uc.fem_mesh(uc.UnitCellParameters(kind="magnetic", t=1e-3, mesh="voxel"),
+                               p.t / 2)
+    assert voxel.volume() == pytest.approx(poly.area * 0.5 * p.depth, rel=0.1)
+    assert vribs.shape == (voxel.n_elements,)
+
+
+def test_other_cell_families_through_params():
+    import lattices as lt
+
+    cell = lt.Hexagonal.from_degrees(h=2e-3, l=2e-3, alpha_deg=60, t=0.4e-3, depth=1e-3)
+    p = uc.UnitCellParameters(kind="mechanical", t=0.3e-3, cell=cell)
+    geo = uc.unit_cell_geometry(p)
+    assert geo.cell.family == "hexagonal" and geo.cell.t == 0.3e-3
+    assert geo.width == pytest.approx(cell.width)
+    mesh, _ = uc.fem_mesh(p, 2 * p.t)
+    assert mesh.n_elements > 0
+    assert p.as_dict()["cell"]["family"] == "hexagonal"
+
+
+def test_continuum_reference_extrapolates_the_mesh_sequence(monkeypatch):
+    """The wiring, with a manufactured v(h) = v0 + C h^p per quantity in place of the FEM."""
+    calls = []
+
+    def fake(params, *, element_size, refinements):
+        calls.append((element_size, refinements))
+        h = element_size / params.t
+        return {"poisson": np.array([-1.5 + 0.2 * h**2, -1.0 - 0.1 * h**1.5]), "n_dofs": 10,
+                "n_elements": 1, "wall_time": 0.0, "converged": True, "message": "converged"}
+
+    monkeypatch.setattr(uc, "fem_unit_cell", fake)
+    p = uc.UnitCellParameters(kind="mechanical", t=0.5e-3)
+    ref = uc.continuum_reference(p, levels=4)
+    assert calls == [(0.5e-3 / 2**i, i) for i in range(4)]
+    assert ref.quantities == ("poisson@0.02", "poisson@0.2")
+    assert ref.extrapolated("poisson@0.02") == pytest.approx(-1.5, rel=1e-10)
+    assert ref.rate("poisson@0.02") == pytest.approx(2.0, rel=1e-8)
+    assert ref.extrapolated("poisson@0.2") == pytest.approx(-1.0, rel=1e-10)
+    assert ref.rate("poisson@0.2") == pytest.approx(1.5, rel=1e-8)
+    assert ref.error_estimate("poisson@0.2") == pytest.approx(0.1 * 0.125**1.5, rel=1e-6)
+    assert ref.value("poisson@0.02") == pytest.approx(-1.5 + 0.2 / 64)
+    s = ref.summary()
+    assert s["poisson@0.2"]["monotone"] and len(s["poisson@0.2"]["values"]) == 4
+    assert "extrapolated" in ref.table()
+    with pytest.raises(KeyError, match="right_ux"):
+        ref.value("right_ux")
+
+
+@pytest.mark.slow
+def test_s4_body_fitted_continuum_converges_monotonically():
+    """S4 stocky cell (t = 1 mm), nested body-fitted meshes t, t/2, t/4 (~1.5 min)."""
+    ref = uc.continuum_reference(uc.UnitCellParameters(kind="magnetic", t=1e-3))
+    assert ref.converged, ref.message
+    for q in ("right_ux", "top_uy"):
+        r = ref.richardson[ref.quantities.index(q)]
+        assert r.monotone, (q, r.message, ref.values)
+        assert 0.5 < r.order < 3.0
+        assert r.relative_error < 0.005
+    assert ref.extrapolated("right_ux") == pytest.approx(1.557e-3, rel=0.01)

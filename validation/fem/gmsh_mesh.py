@@ -16,8 +16,13 @@ refinement converges smoothly (a voxel staircase does not).  Two entry points:
 * ``polygon_quads(polygon, element_size, ...)``: any shapely (Multi)Polygon (its boundary
   rings become straight segments) - for geometry that is not a lattice.
 
-Both return a ``QuadMesh`` (points, quads (4 or 9 nodes, gmsh order), the number of triangles
-left (always 0)).  ``extrude_quads`` / ``body_fitted_mesh`` turn it into a ``HexMesh`` through
+Both return a ``QuadMesh`` (points, quads (4 or 9 nodes, gmsh order), area, and for lattices
+the rib of every quad: the solid is cut at each joint along the bisectors of consecutive ribs,
+so a rib-wise property such as the magnetization is resolved by the mesh).  ``refinements``
+makes nested meshes (a base mesh split into four that many times, new boundary nodes on the
+geometry): the clean refinement family that Richardson extrapolation needs - independently
+generated unstructured meshes change topology from size to size, and their results scatter at
+the 1 % level.  ``extrude_quads`` / ``body_fitted_mesh`` turn it into a ``HexMesh`` through
 ``mesh.mesh_extruded_quads`` (which takes the gmsh mid-side nodes as they are).
 
 Meshing: gmsh's frontal-Delaunay for quads (``Mesh.Algorithm = 8``), Blossom recombination,
@@ -45,6 +50,7 @@ __all__ = [
     "polygon_quads",
     "extrude_quads",
     "body_fitted_mesh",
+    "element_ribs",
     "reentrant_corners",
 ]
 
@@ -64,6 +70,9 @@ class QuadMesh:
     element_size : float, m, the requested size
     fillet_radius : float, m (0: sharp re-entrant corners)
     area : float, m^2, of the meshed region (from the geometry kernel)
+    quad_ribs : (n_quads,) int or None, the rib each quad belongs to (``lattice_quads`` with
+        partition=True: the solid is cut along the bisectors of the joints, so that no quad
+        straddles two ribs; None otherwise)
     """
 
     points: np.ndarray
@@ -71,6 +80,7 @@ class QuadMesh:
     element_size: float
     fillet_radius: float
     area: float
+    quad_ribs: np.ndarray | None = None
 
     @property
     def n_quads(self) -> int:
@@ -124,6 +134,42 @@ def reentrant_corners(geometry, fillet_radius: float = 0.0):
     return out
 
 
+def _segment_distances(points, a, b):
+    """(n_points, n_segments) distances of points (n, 2) to segments a (m, 2) - b (m, 2)."""
+    ab = b - a
+    s = np.clip(((points[:, None, :] - a[None]) * ab[None]).sum(-1) / (ab * ab).sum(-1)[None],
+                0.0, 1.0)
+    q = a[None] + s[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - q, axis=-1)
+
+
+def _joint_cuts(geometry, fillet_radius):
+    """Segments (start, end) (2,), m, from every joint node along the bisector of every pair of
+    angularly consecutive ribs, long enough to cross the solid (corner, fillet or disc)."""
+    nodes = np.asarray(geometry.nodes, dtype=np.float64)
+    ribs = np.asarray(geometry.ribs)
+    t = float(geometry.cell.t)
+    cuts = []
+    for p in np.flatnonzero(np.asarray(geometry.node_degree) >= 2):
+        inc = np.flatnonzero((ribs[:, 0] == p) | (ribs[:, 1] == p))
+        other = np.where(ribs[inc, 0] == p, ribs[inc, 1], ribs[inc, 0])
+        d = nodes[other] - nodes[p]
+        ang = np.sort(np.arctan2(d[:, 1], d[:, 0]))
+        for k in range(ang.size):
+            a0, a1 = ang[k], ang[(k + 1) % ang.size]
+            phi = (a1 - a0) % (2 * math.pi)
+            mid = a0 + 0.5 * phi
+            reach = 0.5 * t / math.sin(0.5 * phi) if phi < math.pi - 1e-6 else 0.5 * t
+            reach = 1.5 * reach + 2.0 * fillet_radius / max(math.sin(0.5 * phi), 1e-3) + 0.1 * t
+            cuts.append((nodes[p], nodes[p] + reach * np.array([math.cos(mid), math.sin(mid)])))
+    return cuts
+
+
+def _occ_segment(occ, a, b):
+    return occ.addLine(occ.addPoint(float(a[0]), float(a[1]), 0.0),
+                       occ.addPoint(float(b[0]), float(b[1]), 0.0))
+
+
 def _check_size(element_size):
     h = float(element_size)
     if not (math.isfinite(h) and h > 0):
@@ -171,8 +217,9 @@ def _occ_polygon(occ, xy):
 
 
 def _mesh_and_collect(gmsh, h, order, fillet_curves=(), local_size=None,
-                      grading_length=0.0):
-    """Mesh the synchronised model's surfaces; returns (points (n, 2), quads, n_triangles)."""
+                      grading_length=0.0, refinements=0):
+    """Mesh the synchronised model's surfaces at size h (refinements: h is the size of the
+    base mesh, split that many times); returns (points (n, 2), quads, n_triangles)."""
     opt = gmsh.option.setNumber
     opt("Mesh.Algorithm", 8)
     opt("Mesh.RecombineAll", 1)
@@ -200,25 +247,30 @@ def _mesh_and_collect(gmsh, h, order, fillet_curves=(), local_size=None,
         fields.setNumber(thr, "DistMax", grading_length)
         fields.setAsBackgroundMesh(thr)
     gmsh.model.mesh.generate(2)
+    for _ in range(refinements):
+        gmsh.model.mesh.refine()  # split every quad into four, new boundary nodes on the CAD
     if order == 2:
         gmsh.model.mesh.setOrder(2)
     tags, coords, _ = gmsh.model.mesh.getNodes()
     coords = coords.reshape(-1, 3)
     index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
     index[tags.astype(np.int64)] = np.arange(tags.size)
-    quads, n_tri = [], 0
+    quads, surf, n_tri = [], [], 0
     want = _QUAD4 if order == 1 else _QUAD9
-    for etype, _, enodes in zip(*gmsh.model.mesh.getElements(2)):
-        if etype == want:
-            quads.append(index[np.asarray(enodes, dtype=np.int64)].reshape(-1, 4 if order == 1
-                                                                          else 9))
-        elif etype in (_TRI3, _TRI6):
-            n_tri += len(enodes) // (3 if etype == _TRI3 else 6)
+    for _, stag in gmsh.model.getEntities(2):
+        for etype, _, enodes in zip(*gmsh.model.mesh.getElements(2, stag)):
+            if etype == want:
+                q = index[np.asarray(enodes, dtype=np.int64)].reshape(-1, 4 if order == 1 else 9)
+                quads.append(q)
+                surf.append(np.full(q.shape[0], stag, dtype=np.int64))
+            elif etype in (_TRI3, _TRI6):
+                n_tri += len(enodes) // (3 if etype == _TRI3 else 6)
     quads = np.vstack(quads) if quads else np.zeros((0, 4 if order == 1 else 9), np.int64)
+    surf = np.concatenate(surf) if surf else np.zeros(0, np.int64)
     used = np.unique(quads)
     renum = np.full(coords.shape[0], -1, dtype=np.int64)
     renum[used] = np.arange(used.size)
-    return coords[used, :2].copy(), renum[quads], n_tri
+    return coords[used, :2].copy(), renum[quads], n_tri, surf
 
 
 def _orient(points, quads):
@@ -235,7 +287,8 @@ def _orient(points, quads):
 
 
 def lattice_quads(geometry, element_size: float, *, fillet_radius: float = 0.0,
-                  clip_box=None, order: int = 2, fillet_resolution: float = 2.0) -> QuadMesh:
+                  clip_box=None, order: int = 2, fillet_resolution: float = 2.0,
+                  refinements: int = 0, partition: bool = True) -> QuadMesh:
     """All-quadrilateral body-fitted mesh of a lattice's solid (round joints, optional fillets).
 
     Parameters
@@ -246,6 +299,12 @@ def lattice_quads(geometry, element_size: float, *, fillet_radius: float = 0.0,
     clip_box : optional (xmin, ymin, xmax, ymax), m: keep only the solid inside this box
     order : 1 (4-node quads) or 2 (9-node quads, mid-side nodes on the arcs)
     fillet_resolution : local size at the fillets is element_size * min(1, this * r / t)
+    refinements : int >= 0; the mesh is made at element_size * 2^refinements and split into
+        four that many times (nested meshes: a clean refinement family for extrapolation)
+    partition : cut the solid at every joint along the bisectors of angularly consecutive ribs
+        (rays from the node), so that each rib owns a region and the quads know their rib
+        (``QuadMesh.quad_ribs``): a rib-wise property (magnetization) is then resolved by the
+        mesh instead of being assigned to straddling elements
 
     Returns
     -------
@@ -253,6 +312,10 @@ def lattice_quads(geometry, element_size: float, *, fillet_radius: float = 0.0,
     """
     h = _check_size(element_size)
     _check_order(order)
+    if int(refinements) != refinements or refinements < 0:
+        raise ValueError(f"refinements must be an integer >= 0, got {refinements!r}")
+    refinements = int(refinements)
+    h_base = h * 2.0**refinements
     r = float(fillet_radius)
     if not (math.isfinite(r) and r >= 0):
         raise ValueError(f"fillet_radius must be a finite length >= 0 (m), got {fillet_radius!r}")
@@ -285,8 +348,17 @@ def lattice_quads(geometry, element_size: float, *, fillet_radius: float = 0.0,
             x0, y0, x1, y1 = (float(v) for v in clip_box)
             box = occ.addRectangle(x0, y0, 0.0, x1 - x0, y1 - y0)
             solid, _ = occ.intersect(solid, [(2, box)])
+        if partition:
+            cuts = [(1, _occ_segment(occ, a, b)) for a, b in _joint_cuts(geometry, r)]
+            if cuts:
+                solid = [dt for dt in occ.fragment(solid, cuts)[0] if dt[0] == 2]
         occ.synchronize()
         area = float(sum(occ.getMass(2, s) for _, s in solid))
+        surface_rib = {}
+        a_end, b_end = nodes[ribs[:, 0]], nodes[ribs[:, 1]]
+        for _, stag in solid:
+            com = np.asarray(occ.getCenterOfMass(2, stag))[None, :2]
+            surface_rib[stag] = int(np.argmin(_segment_distances(com, a_end, b_end)[0]))
         fillet_curves = []
         if corners:
             centres = np.array([c["centre"] for c in corners])
@@ -297,11 +369,13 @@ def lattice_quads(geometry, element_size: float, *, fillet_radius: float = 0.0,
                 dist = np.linalg.norm(xyz[:, None, :] - centres[None], axis=2)  # (3, n)
                 if np.any(np.all(np.abs(dist - r) <= 1e-6 * t, axis=0)):
                     fillet_curves.append(ctag)
-        local = h * min(1.0, fillet_resolution * r / t) if r > 0 else h
-        points, quads, n_tri = _mesh_and_collect(gmsh, h, order, fillet_curves, local, t)
+        local = h_base * min(1.0, fillet_resolution * r / t) if r > 0 else h_base
+        points, quads, n_tri, surf = _mesh_and_collect(gmsh, h_base, order, fillet_curves,
+                                                       local, t, refinements)
     if n_tri:
         raise RuntimeError(f"gmsh left {n_tri} triangles in the quadrilateral mesh")
-    return QuadMesh(points, _orient(points, quads), h, r, area)
+    rib = np.array([surface_rib[int(sg)] for sg in surf], dtype=np.int64) if partition else None
+    return QuadMesh(points, _orient(points, quads), h, r, area, rib)
 
 
 def polygon_quads(polygon, element_size: float, *, order: int = 2) -> QuadMesh:
@@ -330,24 +404,34 @@ def polygon_quads(polygon, element_size: float, *, order: int = 2) -> QuadMesh:
                 occ.cut([(2, outer)], holes)
         occ.synchronize()
         area = float(sum(occ.getMass(2, s) for _, s in gmsh.model.getEntities(2)))
-        points, quads, n_tri = _mesh_and_collect(gmsh, h, order)
+        points, quads, n_tri, _ = _mesh_and_collect(gmsh, h, order)
     if n_tri:
         raise RuntimeError(f"gmsh left {n_tri} triangles in the quadrilateral mesh")
-    return QuadMesh(points, _orient(points, quads), h, 0.0, area)
+    return QuadMesh(points, _orient(points, quads), h, 0.0, area, None)
 
 
 def extrude_quads(quad_mesh: QuadMesh, depth: float, n_depth: int = 1) -> HexMesh:
     """Extrude a QuadMesh along +z (0 <= z <= depth, m) into hexahedra (27-node for 9-node
-    quads, 8-node for 4-node quads), via ``mesh.mesh_extruded_quads``."""
+    quads, 8-node for 4-node quads), via ``mesh.mesh_extruded_quads``.  Element e comes from
+    quad e % n_quads (layer e // n_quads); see ``element_ribs``."""
     order = 2 if quad_mesh.quads.shape[1] == 9 else 1
     return mesh_extruded_quads(quad_mesh.points, quad_mesh.quads, depth, n_depth, order)
 
 
+def element_ribs(quad_mesh: QuadMesh, n_depth: int = 1) -> np.ndarray:
+    """(n_quads * n_depth,) int: the rib of every hexahedron of ``extrude_quads(quad_mesh, .,
+    n_depth)``; raises ValueError when the quad mesh was not partitioned by ribs."""
+    if quad_mesh.quad_ribs is None:
+        raise ValueError("the quad mesh has no rib partition (lattice_quads(partition=True))")
+    return np.tile(quad_mesh.quad_ribs, int(n_depth))
+
+
 def body_fitted_mesh(geometry, element_size: float, depth: float, n_depth: int = 1, *,
                      fillet_radius: float = 0.0, clip_box=None,
-                     fillet_resolution: float = 2.0) -> HexMesh:
+                     fillet_resolution: float = 2.0, refinements: int = 0) -> HexMesh:
     """Q2 hexahedral mesh of a lattice solid: ``lattice_quads`` (9-node) extruded by depth (m)
     in n_depth layers.  See ``lattice_quads`` for the other arguments."""
     qm = lattice_quads(geometry, element_size, fillet_radius=fillet_radius, clip_box=clip_box,
-                       order=2, fillet_resolution=fillet_resolution)
+                       order=2, fillet_resolution=fillet_resolution,
+                       refinements=refinements)
     return extrude_quads(qm, depth, n_depth)
