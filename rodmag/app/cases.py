@@ -6,7 +6,11 @@ status, displacements, the load curve), ``result.vtu`` (the deformed network) an
 (``lattice.png``: undeformed and deformed struts at their width, coloured by displacement;
 ``curve.png`` when the load is stepped: Fig. 7 style for a field, Poisson's ratio for a strain).
 Unknown tables or keys and wrong types raise ``ValueError`` naming the key with its table path
-(``lattice.t``) and the valid choices or the expected type.
+(``lattice.t``) and the valid choices or the expected type. Refused as well, before anything is
+written: an empty case file; an array whose estimated memory exceeds the limit
+(:mod:`rodmag.app.resources`, "needs about N GB"); an output folder that is a file or a
+symlink, or holds one of the files written here as a symlink to outside it; an existing
+``summary.json`` (the results of an earlier run) unless ``force=True`` (``--force``).
 
 A case file (all values SI: m, rad -- or ``alpha_deg`` in degrees --, Pa, A/m, T)::
 
@@ -51,7 +55,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -64,7 +67,8 @@ from validation import plotting as pl
 from validation.cylinder import plot_cylinder_result
 from validation.paper import PAPER
 
-from .schema import Key, coerce
+from .resources import check_lattice_size
+from .schema import Key, coerce, read_toml
 
 __all__ = ["SCHEMA", "load_case", "run_case", "CaseSpec", "FAMILIES", "PRESETS",
            "PATTERNS", "LOAD_TYPES"]
@@ -148,7 +152,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
 }
 
 
-def _validate(raw: dict) -> dict:
+def _validate(raw: dict, max_memory: float | None = None) -> dict:
     if not isinstance(raw, dict):
         raise ValueError(f"a case must be a TOML table (dict), got {type(raw).__name__}")
     tables = [t for t in SCHEMA if t]
@@ -186,6 +190,8 @@ def _validate(raw: dict) -> dict:
     for k in ("nx", "ny", "elements_per_strut"):
         if lat[k] < 1:
             raise ValueError(f"lattice.{k}: must be >= 1, got {lat[k]!r}")
+    check_lattice_size(lat["nx"], lat["ny"], lat["elements_per_strut"], "[lattice]",
+                       max_memory)
     mag = out["magnetization"]
     if mag["pattern"] == "uniform" and mag["vector"] is None:
         raise ValueError("magnetization.vector is required with pattern = 'uniform' "
@@ -243,18 +249,60 @@ class CaseSpec:
             raise ValueError(f"[solver]: {exc}") from None
 
 
-def load_case(path_or_dict) -> CaseSpec:
-    """Parse (a TOML file path, or its dict) and validate into a :class:`CaseSpec`."""
+#: the files :func:`run_case` may write into its output folder
+OUTPUT_FILES = ("summary.json", "result.vtu", "lattice.png", "curve.png", "cylinder.png")
+
+
+def load_case(path_or_dict, max_memory: float | None = None) -> CaseSpec:
+    """Parse (a TOML file path, or its dict) and validate into a :class:`CaseSpec`.
+
+    ``max_memory``: bytes the array may need (default: half of the machine's memory).
+    """
     if isinstance(path_or_dict, dict):
         raw = path_or_dict
     else:
         path = Path(path_or_dict)
-        with path.open("rb") as fh:
-            try:
-                raw = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as exc:
-                raise ValueError(f"{path}: not valid TOML: {exc}") from None
-    return CaseSpec(_validate(raw))
+        raw = read_toml(path, "case file")
+        if not raw:
+            raise ValueError(f"{path}: the case file is empty; a case needs at least one of "
+                             "the tables " + ", ".join(f"[{t}]" for t in SCHEMA if t))
+    return CaseSpec(_validate(raw, max_memory))
+
+
+def check_output_folder(out_dir, force: bool = False, files=OUTPUT_FILES) -> Path:
+    """Refuse an output folder that would be written through a symlink or would lose results.
+
+    Raises ValueError when ``out_dir`` exists and is not a folder, is a symlink, or holds one
+    of ``files`` as a symlink pointing outside it, or as a folder; and, unless ``force``, when
+    it holds ``summary.json`` (an earlier run's results). Nothing is created here.
+    """
+    out = Path(out_dir)
+    if out.is_symlink():
+        raise ValueError(f"output folder {str(out)!r} is a symlink (to "
+                         f"{str(out.resolve())!r}); refused: give the real folder")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output folder {str(out)!r} exists and is not a folder")
+    if not out.exists():
+        for parent in out.parents:
+            if parent.exists() and not parent.is_dir():
+                raise ValueError(f"output folder {str(out)!r}: {str(parent)!r} is a file, "
+                                 "not a folder")
+        return out
+    root = out.resolve()
+    for name in files:
+        f = out / name
+        if f.is_symlink():
+            target = f.resolve()
+            if root not in target.parents:
+                raise ValueError(f"{str(f)!r} is a symlink to {str(target)!r}, outside the "
+                                 "output folder; refused (nothing is written through it)")
+        if f.is_dir():
+            raise ValueError(f"{str(f)!r} is a folder; the results need that name")
+    summary = out / "summary.json"
+    if (summary.exists() or summary.is_symlink()) and not force:
+        raise ValueError(f"{str(summary)!r} exists (the results of an earlier run); choose "
+                         "another output folder, or pass --force (force=True) to overwrite")
+    return out
 
 
 def _json_ready(obj):
@@ -274,15 +322,19 @@ def _json_ready(obj):
     return obj
 
 
-def run_case(path_or_dict, out_dir) -> dict:
+def run_case(path_or_dict, out_dir, *, force: bool = False,
+             max_memory: float | None = None) -> dict:
     """Solve a case (TOML path or dict) and write its results into ``out_dir``.
 
     Returns the summary dict that is written to ``summary.json`` (SI units: displacements
-    in m, field in T). Raises ValueError on a bad case (see the module docstring).
+    in m, field in T). Raises ValueError on a bad case or a refused output folder
+    (:func:`check_output_folder`; ``force`` overwrites an earlier ``summary.json``), before
+    anything is written (see the module docstring).
     """
-    spec = load_case(path_or_dict)
+    spec = load_case(path_or_dict, max_memory)
     cfg = spec.config
-    out = Path(out_dir)
+    out = check_output_folder(out_dir, force)
+    spec.cell()  # geometry errors before the folder is made
     out.mkdir(parents=True, exist_ok=True)
     if cfg["lattice"]["wrap"]:
         return _run_cylinder_case(spec, out)

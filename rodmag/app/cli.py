@@ -3,30 +3,75 @@
 The application floor: it may import every floor below it (engine, lattices, validation). The
 sweep engine names no evaluator; this module names the lattice design evaluator for sweep files.
 
-Exit codes: 0 done, 1 not converged (or a failed study in ``validate``), 2 bad input.
+Exit codes
+    ==  ==========================================================================
+    0   done
+    1   not converged (``solve``), a failed study (``validate``), failed designs
+        (``sweep``: some points 'failed'; 'invalid' ones are bad input, not failures)
+    2   bad input: a bad case or sweep file, a missing or unreadable path, an output
+        folder refused (a file, a symlink, earlier results without ``--force``), a
+        sweep store that is not one or is in use, a problem too large for the memory
+    3   internal error: an unexpected exception; one line and "please report"; the
+        traceback with the environment variable ``RODMAG_DEBUG=1``
+    ==  ==========================================================================
+
+Every error is one line on stderr, ``rodmag <command>: error: ...``, naming the value.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sqlite3
 import sys
+import traceback
 from pathlib import Path
 
 import rodmag
 
 from . import designs
-from .cases import run_case
+from .cases import check_output_folder, run_case
 from .demo import cantilever_demo, print_table, s4_demo
 from .sweep import run_sweep_file
 
-__all__ = ["main", "SWEEP_EVALUATOR"]
+__all__ = ["main", "SWEEP_EVALUATOR", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT",
+           "EXIT_INTERNAL"]
 
 #: The evaluator of sweep files that name none: the lattice design evaluator.
 SWEEP_EVALUATOR = designs.evaluate
 
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+_EPILOG = """exit codes:
+  0  done
+  1  not converged (solve), a failed study (validate), failed designs (sweep)
+  2  bad input (case or sweep file, path, output folder, store, size)
+  3  internal error (one line, "please report"; traceback with RODMAG_DEBUG=1)
+"""
+
+
+class BadInput(ValueError):
+    """A refused input of the command line (exit code 2)."""
+
+
+def _out_folder(path, files=()) -> Path:
+    """An output folder for figures: refused when it is a file or a symlink (or a file in it
+    that would be written is a symlink to outside it)."""
+    return check_output_folder(path, force=True, files=files)
+
+
+def _gigabytes(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of GB, got {text!r}") from None
+    if not v > 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of GB, got {text!r}")
+    return v * 1e9
+
 
 def _cmd_demo(args) -> int:
-    out = Path(args.out)
+    out = _out_folder(args.out, ("s4.png", "cantilever.png"))
     out.mkdir(parents=True, exist_ok=True)
     if not args.cantilever:
         rows, png = s4_demo(out)
@@ -38,7 +83,11 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_cantilever(args) -> int:
-    out = Path(args.out)
+    if not (args.load == args.load and abs(args.load) < float("inf")):
+        raise BadInput(f"--load must be a finite number, got {args.load!r}")
+    if args.elements < 1 or args.elements > 100_000:
+        raise BadInput(f"--elements must be between 1 and 100000, got {args.elements!r}")
+    out = _out_folder(args.out, ("cantilever.png",))
     out.mkdir(parents=True, exist_ok=True)
     png = cantilever_demo(out, load=args.load, elements=args.elements)
     print(f"wrote {png}")
@@ -46,7 +95,10 @@ def _cmd_cantilever(args) -> int:
 
 
 def _cmd_solve(args) -> int:
-    summary = run_case(args.case, args.out)
+    case = Path(args.case)
+    if case.is_dir():
+        raise BadInput(f"case file {str(case)!r} is a folder, not a TOML file")
+    summary = run_case(case, args.out, force=args.force, max_memory=args.max_memory)
     status = summary.get("status", {})
     for key in ("converged", "load_factor", "newton_iterations", "wall_time", "message"):
         if key in status:
@@ -61,7 +113,8 @@ def _cmd_solve(args) -> int:
 def _cmd_validate(args) -> int:
     from validation.report import run_validation  # the studies load only for this command
 
-    report = run_validation(Path(args.out), quick=args.quick)
+    report = run_validation(_out_folder(args.out, ("report.md", "report.html")),
+                            quick=args.quick)
     print(f"report written to {report.path}")
     for section, error in report.failures:
         print(f"rodmag validate: study failed: {section}: {error}", file=sys.stderr)
@@ -69,16 +122,25 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"--workers must be >= 1, got {args.workers!r}")
     result = run_sweep_file(args.sweep, default_evaluator=SWEEP_EVALUATOR,
                             scheduler=args.scheduler, resume=args.resume,
-                            out=args.out, workers=args.workers, progress=not args.no_progress)
+                            out=args.out, workers=args.workers, progress=not args.no_progress,
+                            allow_any_evaluator=args.allow_any_evaluator,
+                            max_memory=args.max_memory)
     print(result.summary() if hasattr(result, "summary") else result)
-    return 0
+    if result.n_failed:
+        print(f"rodmag sweep: {result.n_failed} of {result.n_points} designs failed (see the "
+              f"'error' column of {result.store})", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="rodmag", description="rodmag: magnetoelastic rod networks of ferromagnetic lattices")
+        prog="rodmag", description="rodmag: magnetoelastic rod networks of ferromagnetic lattices",
+        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"rodmag {rodmag.__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("demo", help="run the main demonstration (prints a table, writes PNGs)")
@@ -93,6 +155,11 @@ def main(argv=None) -> int:
     p = sub.add_parser("solve", help="solve a case described in a TOML file")
     p.add_argument("case", help="case file (.toml)")
     p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite the results (summary.json) of an earlier run in --out")
+    p.add_argument("--max-memory", type=_gigabytes, default=None, metavar="GB",
+                   help="refuse a case whose estimated memory exceeds this (default: half "
+                        "of the machine's memory)")
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser("validate", help="cross-validation report: rod model vs continuum FEM")
     p.add_argument("--out", required=True, help="output folder for report.md / report.html")
@@ -105,13 +172,51 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=None, help="SQLite store (default: from the sweep file)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--allow-any-evaluator", action="store_true",
+                   help="let the sweep file name any 'module:function' evaluator (it is "
+                        "imported and run: only for files you trust)")
+    p.add_argument("--max-memory", type=_gigabytes, default=None, metavar="GB",
+                   help="refuse a sweep whose points need more than this (default: half of "
+                        "the machine's memory)")
     p.set_defaults(func=_cmd_sweep)
+    for sp in sub.choices.values():
+        sp.epilog, sp.formatter_class = _EPILOG, argparse.RawDescriptionHelpFormatter
     args = parser.parse_args(argv)
+    return _run(args)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _run(args) -> int:
+    """Run a command; map every exception to one line on stderr and an exit code."""
+    where = f"rodmag {args.command}"
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"rodmag {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            PermissionError, FileExistsError, UnicodeDecodeError) as exc:
+        print(f"{where}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except sqlite3.DatabaseError as exc:
+        print(f"{where}: error: the sweep store: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RecursionError:
+        print(f"{where}: error: the input is nested too deeply (RecursionError)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print(f"{where}: error: out of memory; make the problem smaller", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{where}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 3
+        if os.environ.get("RODMAG_DEBUG", "") not in ("", "0"):
+            traceback.print_exc()
+        print(f"{where}: internal error: {type(exc).__name__}: {_one_line(exc)} -- please "
+              "report it (set RODMAG_DEBUG=1 for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -64,8 +64,9 @@ Outputs (:data:`OUTPUTS`; values at the last converged load factor; NaN where un
     ``n_elements``
         the solver's status (``iterations``: Newton iterations, all increments).
 
-Invalid geometry (a cell that does not exist, a strut too wide) and bad parameters raise
-:class:`ValueError`, which a sweep records as 'invalid'.
+Invalid geometry (a cell that does not exist, a strut too wide), bad parameters and a design
+too large to solve (its estimated memory above half of the machine's, see
+:mod:`rodmag.app.resources`) raise :class:`ValueError`, which a sweep records as 'invalid'.
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ import lattices as lt
 import rodmag as rm
 from validation.paper import PAPER, PAPER_MAGNETIZATION_MAGNITUDE
 
+from .resources import check_lattice_size
 from .schema import Key, check_table
 
 __all__ = ["PARAMETERS", "DEFAULTS", "OUTPUTS", "FAMILIES", "MAGNETIZATIONS", "evaluate",
@@ -160,6 +162,7 @@ def _parameters(params) -> dict:
     q["t"] = p["t_over_l"] * q["l"] if p["t_over_l"] is not None else p["t"]
     field = p["field"]
     q["field"] = (DEFAULT_FIELD if q["strain"] is None else 0.0) if field is None else field
+    check_lattice_size(q["nx"], q["ny"], q["elements_per_strut"], "design")
     rel = p["rigid_end_length"]
     q["rigid_end_length"] = rel
     if q["wrap"] and rel != 0.0:

@@ -9,10 +9,13 @@ and are stated, never converted: a value is stored as it was read.
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Mapping
 
-__all__ = ["Key", "KINDS", "check_table", "coerce", "describe"]
+__all__ = ["Key", "KINDS", "MAX_TOML_DEPTH", "check_table", "coerce", "describe",
+           "read_toml"]
 
 #: Value kinds and how they are named in messages.
 KINDS: dict[str, str] = {
@@ -162,3 +165,51 @@ def _path(where: str, name: str) -> str:
     if not where:
         return name
     return f"{where}.{name}" if not where.startswith("[") else f"{where}.{name}"
+
+
+#: nesting of TOML arrays and tables read before a file is refused (tomllib recurses)
+MAX_TOML_DEPTH = 50
+
+
+def _toml_depth(text: str) -> int:
+    """An upper bound of the nesting of brackets and braces (strings included: only a bound)."""
+    depth = best = 0
+    for ch in text:
+        if ch in "[{":
+            depth += 1
+            best = max(best, depth)
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+    return best
+
+
+def read_toml(path, what: str = "file") -> dict:
+    """Parse a TOML file; every failure is a ValueError (or FileNotFoundError) naming it.
+
+    Refused: a missing path, a folder, an unreadable or non-UTF-8 file, invalid TOML, and
+    arrays or tables nested deeper than :data:`MAX_TOML_DEPTH`.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no {what} {str(path)!r}")
+    if path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a folder, not a TOML file")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"cannot read the {what} {str(path)!r}: {exc.strerror or exc}") \
+            from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML (not UTF-8 text: {exc.reason} at byte "
+                         f"{exc.start})") from None
+    if _toml_depth(text) > MAX_TOML_DEPTH:
+        raise ValueError(f"{path}: arrays or tables nested deeper than {MAX_TOML_DEPTH} "
+                         "levels; refused")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: nested too deeply to read; refused") from None

@@ -5,6 +5,15 @@ The engine is generic: it knows nothing about lattices. An *evaluator* is a modu
 it); a *point* is the dict of parameter values passed to it. For lattice designs the evaluator is
 ``rodmag.app.designs:evaluate``.
 
+Evaluators by name (the registry)
+    A Python caller passes any callable. A *name* (a string, as in a sweep file) must be in the
+    registry: the project's lattice evaluator, ``"lattice"`` or
+    ``"rodmag.app.designs:evaluate"`` (imported only when used), and whatever was registered
+    with :func:`register_evaluator`. Any other ``"module:function"`` path is refused before
+    anything is imported -- a sweep file must not be able to run arbitrary code
+    (``evaluator = "subprocess:run"``) -- unless the caller passes ``allow_any_evaluator=True``
+    (``rodmag sweep --allow-any-evaluator``).
+
 Typical use::
 
     from rodmag.app.sweep import Parameter, SweepSpec, sweep
@@ -31,6 +40,10 @@ Execution (:func:`sweep`)
     ``scheduler="tcp://host:port"`` or ``client=dask.distributed.Client(...)`` the same tasks go
     to a Dask cluster (``client.submit`` and ``as_completed``). Whatever the executor, each point
     runs through :func:`run_point`, which never raises: the sweep goes on whatever a design does.
+    The local pool keeps at most ``workers`` points in flight; when a design kills its worker
+    (``os._exit``, a segfault, the out-of-memory killer) the pool breaks, the other points in
+    flight are run again one at a time in a fresh single-worker pool, and only the one whose
+    worker dies there is 'failed' ("its worker process died"); the rest of the sweep goes on.
     If the evaluator has an attribute ``warm_up`` (a function of no arguments), every process
     calls it once before its first design, outside the timed region (numba kernels load from
     their cache there). Each design in a worker uses one numba thread (``threads_per_worker``).
@@ -42,6 +55,17 @@ Status of a design
     geometry, a bad parameter); ``"failed"`` when it raises anything else, exceeds ``timeout``,
     its worker dies, or it returns ``converged`` false (the outputs it returned are kept, with
     its ``message`` as the error text).
+
+Timeout
+    Per design, in seconds. In the local pool and serial runs SIGALRM interrupts the design;
+    where no alarm is possible (Dask runs designs in worker threads) the design runs in a
+    helper thread joined with the timeout: the point is 'failed' on time and the sweep goes on
+    (a Python thread cannot be stopped, so that helper finishes in the background).
+
+Size
+    The number of points is known before any is built; a sweep whose points would need more
+    memory than the limit (:mod:`rodmag.app.resources`: half of the machine's memory, or
+    ``max_memory``) is refused with the estimate ("needs about N GB").
 
 Store (SQLite, stdlib ``sqlite3``, WAL journal)
     Table ``designs``, one row per design: ``id`` (a 16-hex-digit hash of the point, unique),
@@ -59,6 +83,13 @@ Resume
     unless ``retry_failed=True``) and computes the others; a point that was running when the
     sweep was killed has no row and is computed again. Without ``resume`` a store that already
     holds designs is refused (nothing is overwritten by accident).
+
+One sweep per store
+    A running sweep holds the store: a ``running`` row in ``meta`` with its host, pid and start
+    time, taken in an exclusive transaction and removed when the sweep ends. A second sweep on
+    the same store refuses with a ValueError naming that process, unless it is dead (same host,
+    no such pid: a killed sweep), in which case it takes over. A file that is not an SQLite
+    database, is damaged, or holds other tables is refused ("not a rodmag sweep store: ...").
 """
 
 from __future__ import annotations
@@ -76,7 +107,6 @@ import socket
 import sqlite3
 import threading
 import time
-import tomllib
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from contextlib import contextmanager
@@ -85,9 +115,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .resources import check_memory, points_bytes
+from .schema import read_toml
+
 __all__ = [
     "METHODS", "STATUSES", "Parameter", "SweepSpec", "SweepResult", "design_id", "sweep",
     "run_point", "read_store", "load_spec", "run_sweep_file", "resolve_evaluator",
+    "register_evaluator", "registered_evaluators",
 ]
 
 METHODS: tuple[str, ...] = ("grid", "random", "lhs")
@@ -96,8 +130,9 @@ STATUSES: tuple[str, ...] = ("ok", "failed", "invalid")
 _HEAD = ("id", "seq", "status", "error")
 _TAIL = ("wall_time", "worker", "finished_at")
 _RESERVED = frozenset(_HEAD + _TAIL)
-#: worker pool restarts after a worker process died, before the remaining points are failed
-_MAX_POOL_RESTARTS = 3
+#: the message of a design whose worker process died
+_DIED = ("its worker process died (killed by a signal, os._exit, or out of memory); the other "
+         "designs in flight were run again")
 
 
 # ============================================================================ specification
@@ -281,7 +316,8 @@ class SweepSpec:
                 raise ValueError(f"n applies to the random and lhs methods, not to a grid "
                                  f"(got n={self.n!r})")
             for p in params:
-                p.grid_values()  # raises if a range has no num
+                if not p.discrete and p.num is None:
+                    p.grid_values()  # raises: a range needs num
         else:
             if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) \
                     or self.n < 1:
@@ -304,8 +340,25 @@ class SweepSpec:
     def names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
 
-    def points(self) -> list[dict]:
-        """Every point: a dict of the fixed values and one value per parameter."""
+    @property
+    def n_points(self) -> int:
+        """Number of points (a grid: the product of the numbers of values), without building
+        them (repeated integer grid values may make the built grid smaller)."""
+        if self.method != "grid":
+            return self.n
+        return math.prod(len(p.values) if p.discrete else p.num for p in self.parameters)
+
+    def check_size(self, max_memory: float | None = None) -> None:
+        """Refuse (ValueError, "needs about N GB") a spec whose points exceed the memory limit
+        (:mod:`rodmag.app.resources`)."""
+        n_keys = len(self.parameters) + len(self.fixed)
+        check_memory(points_bytes(self.n_points, n_keys),
+                     f"a {self.method} sweep of {self.n_points} points", max_memory)
+
+    def points(self, max_memory: float | None = None) -> list[dict]:
+        """Every point: a dict of the fixed values and one value per parameter (refused before
+        it is built when it would exceed the memory limit, see :meth:`check_size`)."""
+        self.check_size(max_memory)
         if self.method == "grid":
             combos = itertools.product(*(p.grid_values() for p in self.parameters))
             rows = [dict(zip(self.names, c, strict=True)) for c in combos]
@@ -350,29 +403,97 @@ def design_id(point: Mapping) -> str:
 
 
 # ============================================================================ evaluators
-def resolve_evaluator(evaluate) -> Callable:
-    """A callable, or a ``"package.module:function"`` path imported with importlib."""
-    if callable(evaluate):
-        return evaluate
-    if not isinstance(evaluate, str) or ":" not in evaluate:
+#: name -> evaluator (a callable, or a "module:function" path imported when first used): the
+#: names a sweep file may give. The project's lattice evaluator is named by path, so that this
+#: module imports nothing of the lattice floors.
+_REGISTRY: dict[str, Callable | str] = {
+    "lattice": "rodmag.app.designs:evaluate",
+    "rodmag.app.designs:evaluate": "rodmag.app.designs:evaluate",
+}
+_REGISTRY_LOCK = threading.Lock()
+
+
+def register_evaluator(name: str, fn: Callable) -> Callable:
+    """Let sweep files name ``fn`` as ``name`` (``evaluator = "name"``); returns ``fn``.
+
+    ``fn`` should be a module-level function (worker processes import it by reference).
+    Registering a name again replaces its evaluator.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise TypeError(f"an evaluator name must be a non-empty str, got {name!r}")
+    if not callable(fn):
+        raise TypeError(f"evaluator {name!r} must be callable, got {fn!r}")
+    with _REGISTRY_LOCK:
+        _REGISTRY[name] = fn
+    return fn
+
+
+def registered_evaluators() -> tuple[str, ...]:
+    """The names a sweep file may give, sorted."""
+    with _REGISTRY_LOCK:
+        return tuple(sorted(_REGISTRY))
+
+
+def _import_evaluator(path: str) -> Callable:
+    """Import ``"package.module:function"`` (no registry check: for trusted paths only)."""
+    if not isinstance(path, str) or ":" not in path:
         raise ValueError(f"evaluator must be a callable or a 'module:function' path, got "
-                         f"{evaluate!r}")
-    module, _, name = evaluate.partition(":")
+                         f"{path!r}")
+    module, _, name = path.partition(":")
     try:
         mod = importlib.import_module(module)
     except ImportError as exc:
-        raise ValueError(f"evaluator {evaluate!r}: cannot import module {module!r} ({exc})") \
+        raise ValueError(f"evaluator {path!r}: cannot import module {module!r} ({exc})") \
             from None
     obj = mod
     for part in name.split("."):
         try:
             obj = getattr(obj, part)
         except AttributeError:
-            raise ValueError(f"evaluator {evaluate!r}: module {module!r} has no {name!r}") \
+            raise ValueError(f"evaluator {path!r}: module {module!r} has no {name!r}") \
                 from None
     if not callable(obj):
-        raise ValueError(f"evaluator {evaluate!r} is not callable")
+        raise ValueError(f"evaluator {path!r} is not callable")
     return obj
+
+
+def resolve_evaluator(evaluate, *, allow_any: bool = False) -> Callable:
+    """The evaluator a caller or a file names.
+
+    A callable is returned as it is. A string must be a registered name (see
+    :func:`register_evaluator`; the project's ``"lattice"`` is always there); any other
+    ``"module:function"`` path is refused before it is imported, unless ``allow_any``
+    (``--allow-any-evaluator``): importing a named module can run any code.
+    """
+    if callable(evaluate):
+        return evaluate
+    if not isinstance(evaluate, str):
+        raise ValueError(f"evaluator must be a callable or a registered name, got "
+                         f"{evaluate!r}")
+    with _REGISTRY_LOCK:
+        known = _REGISTRY.get(evaluate)
+    if known is not None:
+        return known if callable(known) else _import_evaluator(known)
+    if allow_any:
+        return _import_evaluator(evaluate)
+    raise ValueError(
+        f"evaluator {evaluate!r} is not a registered evaluator; registered: "
+        f"{list(registered_evaluators())}. A sweep file may only name these (an arbitrary "
+        "'module:function' could run any code); register yours in Python with "
+        "rodmag.app.sweep.register_evaluator(name, fn), or pass allow_any_evaluator=True "
+        "(rodmag sweep --allow-any-evaluator) if you trust the file")
+
+
+def _task_reference(fn):
+    """What crosses to the workers: the import path of ``fn`` when it resolves back to ``fn``
+    (cheap to send; the worker imports it), else ``fn`` itself (pickled)."""
+    path = _evaluator_name(fn)
+    try:
+        if _import_evaluator(path) is fn:
+            return path
+    except ValueError:
+        pass
+    return fn
 
 
 def _evaluator_name(fn) -> str:
@@ -424,6 +545,30 @@ def _time_limit(seconds):
         signal.signal(signal.SIGALRM, old)
 
 
+def _call_in_thread(fn, point: dict, timeout: float, threads):
+    """``fn(point)`` in a daemon thread, waited for at most ``timeout`` s (raises _Timeout).
+
+    Where SIGALRM cannot interrupt the design (not the main thread). On a timeout the thread
+    is left to finish in the background: a Python thread cannot be stopped."""
+    box: dict = {}
+
+    def target():
+        try:
+            _limit_threads(threads)
+            box["out"] = fn(point)
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread
+            box["exc"] = exc
+
+    th = threading.Thread(target=target, name="rodmag-design", daemon=True)
+    th.start()
+    th.join(timeout)
+    if th.is_alive():
+        raise _Timeout()
+    if "exc" in box:
+        raise box["exc"]
+    return box["out"]
+
+
 def _short_traceback(exc: BaseException) -> str:
     tb = traceback.extract_tb(exc.__traceback__)
     where = f" (at {tb[-1].filename}:{tb[-1].lineno} in {tb[-1].name})" if tb else ""
@@ -447,6 +592,10 @@ def run_point(evaluate, point: Mapping, timeout: float | None = None,
     """Evaluate one point and never raise; returns a record for the store.
 
     ``threads``: numba threads for this design (None: leave the process's setting).
+    ``evaluate`` is a callable or a name; a name is imported whatever it is (this is what
+    :func:`sweep` sends its workers after checking the name against the registry).
+    ``timeout``: SIGALRM in a main thread; elsewhere (Dask worker threads) the design runs in a
+    helper thread joined with the timeout (see the module docstring).
 
     Returns
     -------
@@ -459,11 +608,15 @@ def run_point(evaluate, point: Mapping, timeout: float | None = None,
     t0 = time.perf_counter()
     try:
         _limit_threads(threads)
-        fn = resolve_evaluator(evaluate)
+        fn = resolve_evaluator(evaluate, allow_any=True)
         _ensure_warm(fn)
         t0 = time.perf_counter()
         with _time_limit(timeout) as enforced:
-            out = fn(dict(point))
+            if enforced or timeout is None:
+                out = fn(dict(point))
+            else:
+                out = _call_in_thread(fn, dict(point), float(timeout), threads)
+                enforced = True
         elapsed = time.perf_counter() - t0
         if not isinstance(out, Mapping):
             raise TypeError(f"the evaluator must return a dict of outputs, got "
@@ -489,7 +642,7 @@ def _pool_initializer(evaluate, threads) -> None:
     """Worker-process start-up: warm the evaluator (errors are reported per design later)."""
     try:
         _limit_threads(threads)
-        fn = resolve_evaluator(evaluate)
+        fn = resolve_evaluator(evaluate, allow_any=True)
         _ensure_warm(fn)
     except Exception:  # noqa: BLE001 - run_point reports the same error per design
         pass
@@ -538,6 +691,65 @@ def _sql_value(v):
     return json.dumps(v)
 
 
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+_OUR_TABLES = {"designs", "columns", "meta"}
+
+
+def _not_a_store(path, why) -> ValueError:
+    return ValueError(f"not a rodmag sweep store: {str(path)!r} ({why})")
+
+
+def _check_store_file(path: Path, *, must_exist: bool) -> None:
+    """Refuse a path that is not (or cannot become) a rodmag store, before SQLite opens it."""
+    if not path.exists():
+        if must_exist:
+            raise FileNotFoundError(f"no sweep store at {str(path)!r}")
+        return
+    if path.is_dir():
+        raise _not_a_store(path, "it is a folder")
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(len(_SQLITE_MAGIC))
+    except OSError as exc:
+        raise _not_a_store(path, f"cannot read it: {exc.strerror or exc}") from None
+    if must_exist and not head:
+        raise _not_a_store(path, "the file is empty")
+    if head and head != _SQLITE_MAGIC:
+        raise _not_a_store(path, "not an SQLite database")
+
+
+def _check_tables(con, path) -> None:
+    names = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    if names and not _OUR_TABLES <= names:
+        raise _not_a_store(path, f"an SQLite database with other tables: {sorted(names)}")
+
+
+def _open_read_only(path) -> sqlite3.Connection:
+    path = Path(path)
+    _check_store_file(path, must_exist=True)
+    try:
+        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=60.0)
+        _check_tables(con, path)
+        con.execute("SELECT COUNT(*) FROM designs").fetchone()
+    except sqlite3.OperationalError as exc:
+        if "locked" in str(exc):
+            raise
+        raise _not_a_store(path, f"sqlite: {exc}") from None
+    except sqlite3.DatabaseError as exc:
+        raise _not_a_store(path, f"sqlite: {exc}") from None
+    return con
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
 class _Store:
     """The SQLite file; only the sweeping process writes (see the module docstring)."""
 
@@ -545,18 +757,84 @@ class _Store:
         self.path = Path(path)
         if self.path.parent and not self.path.parent.exists():
             raise FileNotFoundError(f"the folder of the store {str(self.path)!r} does not exist")
-        self.con = sqlite3.connect(str(self.path), timeout=60.0)
-        self.con.execute("PRAGMA journal_mode=WAL")
-        self.con.execute("PRAGMA synchronous=NORMAL")
-        self.con.execute(
-            "CREATE TABLE IF NOT EXISTS designs (id TEXT PRIMARY KEY NOT NULL UNIQUE, "
-            "seq INTEGER, status TEXT NOT NULL, error TEXT, wall_time REAL, worker TEXT, "
-            "finished_at REAL)")
-        self.con.execute("CREATE TABLE IF NOT EXISTS columns (name TEXT PRIMARY KEY, "
-                         "role TEXT NOT NULL, key TEXT NOT NULL, kind TEXT, position INTEGER)")
-        self.con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
-        self.con.commit()
-        self._load_columns()
+        _check_store_file(self.path, must_exist=False)
+        self.holder = None
+        try:
+            self.con = sqlite3.connect(str(self.path), timeout=60.0)
+        except sqlite3.DatabaseError as exc:
+            raise _not_a_store(self.path, f"sqlite: {exc}") from None
+        try:
+            _check_tables(self.con, self.path)
+            self.con.execute("PRAGMA journal_mode=WAL")
+            self.con.execute("PRAGMA synchronous=NORMAL")
+            self.con.execute(
+                "CREATE TABLE IF NOT EXISTS designs (id TEXT PRIMARY KEY NOT NULL UNIQUE, "
+                "seq INTEGER, status TEXT NOT NULL, error TEXT, wall_time REAL, worker TEXT, "
+                "finished_at REAL)")
+            self.con.execute("CREATE TABLE IF NOT EXISTS columns (name TEXT PRIMARY KEY, "
+                             "role TEXT NOT NULL, key TEXT NOT NULL, kind TEXT, "
+                             "position INTEGER)")
+            self.con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, "
+                             "value TEXT)")
+            self.con.commit()
+            self._load_columns()
+            self.con.execute("SELECT COUNT(*) FROM designs").fetchone()
+        except ValueError:
+            self.con.close()
+            raise
+        except sqlite3.DatabaseError as exc:
+            self.con.close()
+            if isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
+                raise ValueError(f"the sweep store {str(self.path)!r} is locked by another "
+                                 f"process ({exc})") from None
+            raise _not_a_store(self.path, f"sqlite: {exc}") from None
+
+    # one sweep at a time
+    def acquire(self) -> None:
+        """Take the ``running`` row (see the module docstring), or raise ValueError naming
+        the live sweep that holds it."""
+        me = {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
+        con = self.con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            row = con.execute("SELECT value FROM meta WHERE key = 'running'").fetchone()
+            if row is not None:
+                try:
+                    other = json.loads(row[0])
+                    host, pid = str(other["host"]), int(other["pid"])
+                    started = float(other.get("started", 0.0))
+                except (ValueError, TypeError, KeyError):
+                    other = None
+                if other is not None:
+                    dead = host == me["host"] and not _pid_alive(pid)
+                    if not dead:
+                        since = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started))
+                        where = ("this process" if (host, pid) == (me["host"], me["pid"])
+                                 else f"process {pid} on host {host!r}")
+                        raise ValueError(
+                            f"the sweep store {str(self.path)!r} is in use by another sweep "
+                            f"({where}, running since {since}); wait for it to finish (then "
+                            "resume), or choose another store. If that process is gone "
+                            f"(another host), remove the lock: sqlite3 {str(self.path)!r} "
+                            "\"DELETE FROM meta WHERE key = 'running'\"")
+            con.execute("INSERT OR REPLACE INTO meta (key, value) VALUES ('running', ?)",
+                        (json.dumps(me),))
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+        self.holder = json.dumps(me)
+
+    def release(self) -> None:
+        if self.holder is None:
+            return
+        try:
+            self.con.execute("DELETE FROM meta WHERE key = 'running' AND value = ?",
+                             (self.holder,))
+            self.con.commit()
+        except sqlite3.Error:  # pragma: no cover - the next sweep sees a dead pid
+            pass
+        self.holder = None
 
     def _load_columns(self):
         rows = self.con.execute("SELECT name, role, key, kind, position FROM columns").fetchall()
@@ -632,12 +910,12 @@ def _to_dataframe(path) -> "pandas.DataFrame":  # noqa: F821
     pd = _optional("pandas", "sweep")
 
     path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"no sweep store at {str(path)!r}")
-    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=60.0)
+    con = _open_read_only(path)
     try:
         df = pd.read_sql_query("SELECT * FROM designs ORDER BY seq, id", con)
         cols = con.execute("SELECT name, role, kind FROM columns ORDER BY position").fetchall()
+    except sqlite3.DatabaseError as exc:
+        raise _not_a_store(path, f"sqlite: {exc}") from None
     finally:
         con.close()
     for name, _, kind in cols:
@@ -728,7 +1006,7 @@ def read_store(store) -> SweepResult:
     path = Path(store)
     df = _to_dataframe(path)
     counts = df["status"].value_counts()
-    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    con = _open_read_only(path)
     try:
         row = con.execute("SELECT value FROM meta WHERE key = 'evaluator'").fetchone()
     finally:
@@ -739,9 +1017,9 @@ def read_store(store) -> SweepResult:
 
 
 # ============================================================================ the sweep
-def _normalise_points(spec_or_points) -> tuple[list[dict], dict | None]:
+def _normalise_points(spec_or_points, max_memory=None) -> tuple[list[dict], dict | None]:
     if isinstance(spec_or_points, SweepSpec):
-        return spec_or_points.points(), spec_or_points.to_dict()
+        return spec_or_points.points(max_memory), spec_or_points.to_dict()
     if isinstance(spec_or_points, Mapping) or not isinstance(spec_or_points, Iterable):
         raise TypeError("spec_or_points must be a SweepSpec or a list of dicts, got "
                         f"{type(spec_or_points).__name__}")
@@ -781,8 +1059,15 @@ def _default_workers() -> int:
 
 
 def _mp_context():
+    """'forkserver' (its server imports this module once, so that every worker, and every
+    pool made again after a worker died, starts without importing numpy and the engine),
+    else 'spawn'."""
     methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" in methods:
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload([__name__])  # no effect once the server runs
+        return ctx
+    return multiprocessing.get_context("spawn")
 
 
 def sweep(
@@ -799,6 +1084,8 @@ def sweep(
     outputs: Sequence[str] | None = None,
     retry_failed: bool = False,
     threads_per_worker: int | None = 1,
+    allow_any_evaluator: bool = False,
+    max_memory: float | None = None,
 ) -> SweepResult:
     """Evaluate every point and record each, as it completes, in an SQLite store.
 
@@ -806,8 +1093,9 @@ def sweep(
     ----------
     evaluate : callable or str
         ``evaluate(point: dict) -> dict``, a module-level function (worker processes import it),
-        or its ``"module:function"`` path. Optional attributes: ``warm_up`` (called once per
-        process), ``parameters`` (valid point keys, checked before anything runs).
+        or a registered name (:func:`register_evaluator`; ``"lattice"``). Optional attributes:
+        ``warm_up`` (called once per process), ``parameters`` (valid point keys, checked
+        before anything runs).
     spec_or_points : SweepSpec or iterable of dict
         Repeated points (same :func:`design_id`) run once.
     store : path
@@ -834,10 +1122,21 @@ def sweep(
         Numba threads per design in worker processes and on Dask (default 1: one design per
         core, no oversubscription); None keeps numba's default. A serial run (``workers=1``)
         keeps this process's setting.
+    allow_any_evaluator : bool
+        Accept a ``"module:function"`` string that is not registered (it is imported).
+    max_memory : float, optional
+        Bytes the points may take (default: half of the machine's memory); a larger sweep is
+        refused before its points are built.
 
     Returns
     -------
     SweepResult
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, an unregistered evaluator name, too many points, a store that is not a
+        rodmag store, holds designs (without ``resume``) or is in use by another live sweep.
     """
     t_start = time.perf_counter()
     if client is not None and scheduler is not None:
@@ -854,17 +1153,18 @@ def sweep(
         if isinstance(outputs, str) or not all(isinstance(o, str) for o in outputs):
             raise TypeError(f"outputs must be a list of output names, got {outputs!r}")
         outputs = tuple(outputs)
-        known = getattr(resolve_evaluator(evaluate), "outputs", None)
+        known = getattr(resolve_evaluator(evaluate, allow_any=allow_any_evaluator),
+                        "outputs", None)
         if known is not None:
             bad = [o for o in outputs if o not in known]
             if bad:
                 raise ValueError(f"unknown output {bad[0]!r}; the evaluator gives "
                                  f"{sorted(known)}")
-    fn = resolve_evaluator(evaluate)
+    fn = resolve_evaluator(evaluate, allow_any=allow_any_evaluator)
     name = _evaluator_name(fn)
-    # what crosses to the workers: the path when given as one, else the function by reference
-    task_fn = evaluate if isinstance(evaluate, str) else fn
-    points, spec_dict = _normalise_points(spec_or_points)
+    # what crosses to the workers: the import path when given by name, else the function
+    task_fn = _task_reference(fn) if isinstance(evaluate, str) else fn
+    points, spec_dict = _normalise_points(spec_or_points, max_memory)
     _check_parameters(fn, points)
     ids: dict[str, tuple[int, dict]] = {}
     for seq, p in enumerate(points):
@@ -872,6 +1172,11 @@ def sweep(
 
     db = _Store(store)
     try:
+        if not resume and db.count():  # refused before anything is written
+            raise ValueError(f"the store {str(db.path)!r} already holds {db.count()} "
+                             "designs; pass resume=True (--resume) to continue that sweep, or "
+                             "choose another store")
+        db.acquire()
         stored_eval = db.get_meta("evaluator")
         existing = db.statuses()
         if existing and not resume:
@@ -926,6 +1231,7 @@ def sweep(
                            counts["failed"], counts["invalid"],
                            time.perf_counter() - t_start, name)
     finally:
+        db.release()
         db.close()
 
 
@@ -935,20 +1241,50 @@ def _crash_record(message: str) -> dict:
 
 
 def _run_pool(task_fn, todo, record, workers: int, timeout, threads) -> None:
-    """Local worker processes; a dead worker breaks the pool: restart it for what is left."""
+    """Local worker processes, at most ``workers`` points in flight.
+
+    A worker that dies breaks the pool and every point in flight with it. Those points are
+    suspects: each runs alone in a single-worker pool; the one that breaks that pool is
+    'failed' (:data:`_DIED`), the others are recorded as they finish. Then a fresh pool takes
+    the points not yet started. Every break removes at least the points in flight from the
+    queue, so the loop ends."""
+    from collections import deque
+
+    pending = deque(todo)
+    while pending:
+        suspects = _pool_pass(task_fn, pending, record, workers, timeout, threads)
+        queue = deque(suspects)
+        while queue:  # one at a time: a break names its culprit
+            for did, seq, p in _pool_pass(task_fn, queue, record, 1, timeout, threads):
+                record(did, seq, p, _crash_record(_DIED))
+
+
+def _pool_pass(task_fn, pending, record, workers: int, timeout, threads) -> list:
+    """Run points from the deque ``pending`` (taken from its left) in one pool until it is
+    empty or the pool breaks; returns the points that were in flight when it broke."""
     from concurrent.futures.process import BrokenProcessPool
 
-    pending = list(todo)
-    for attempt in range(_MAX_POOL_RESTARTS + 1):
-        broken = []
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(pending)),
-                                    mp_context=_mp_context(), initializer=_pool_initializer,
-                                    initargs=(task_fn, threads)) as pool:
-            futures = {pool.submit(run_point, task_fn, p, timeout, threads): (did, seq, p)
-                       for did, seq, p in pending}
-            try:
-                for fut in cf.as_completed(futures):
-                    did, seq, p = futures[fut]
+    in_flight: dict = {}
+    broken: list = []
+    with cf.ProcessPoolExecutor(max_workers=max(1, min(workers, len(pending))),
+                                mp_context=_mp_context(), initializer=_pool_initializer,
+                                initargs=(task_fn, threads)) as pool:
+        try:
+            while pending or in_flight:
+                while pending and len(in_flight) < workers and not broken:
+                    item = pending.popleft()
+                    try:
+                        fut = pool.submit(run_point, task_fn, item[2], timeout, threads)
+                    except BrokenProcessPool:
+                        pending.appendleft(item)
+                        broken.append(None)
+                        break
+                    in_flight[fut] = item
+                if not in_flight:
+                    break
+                done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+                for fut in done:
+                    did, seq, p = in_flight.pop(fut)
                     try:
                         rec = fut.result()
                     except BrokenProcessPool:
@@ -957,16 +1293,22 @@ def _run_pool(task_fn, todo, record, workers: int, timeout, threads) -> None:
                     except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable point
                         rec = _crash_record(_short_traceback(exc))
                     record(did, seq, p, rec)
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-        if not broken:
-            return
-        pending = broken
-        if attempt == _MAX_POOL_RESTARTS:
-            for did, seq, p in pending:
-                record(did, seq, p, _crash_record(
-                    f"a worker process died (the pool broke {_MAX_POOL_RESTARTS + 1} times)"))
+                if broken:  # every other future of a broken pool fails too: collect them
+                    for fut in list(in_flight):
+                        did, seq, p = in_flight.pop(fut)
+                        try:
+                            rec = fut.result()
+                        except BrokenProcessPool:
+                            broken.append((did, seq, p))
+                            continue
+                        except Exception as exc:  # noqa: BLE001
+                            rec = _crash_record(_short_traceback(exc))
+                        record(did, seq, p, rec)
+                    break
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    return [b for b in broken if b is not None]
 
 
 def _run_dask(task_fn, todo, record, client, scheduler, timeout, threads) -> None:
@@ -1024,7 +1366,8 @@ def _check_table(table, allowed: dict, where: str) -> None:
             raise ValueError(f"{where}.{key} must be {_type_name(t)}, got {value!r}")
 
 
-def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
+def load_spec(path, default_evaluator=None, *, allow_any_evaluator: bool = False,
+              max_memory: float | None = None) -> tuple[SweepSpec, dict]:
     """Read a SWEEP.toml: the :class:`SweepSpec` and the run settings of its ``[sweep]`` table.
 
     The file::
@@ -1033,7 +1376,7 @@ def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
         method = "grid"            # grid | random | lhs
         n = 100                    # samples (random, lhs)
         seed = 0
-        evaluator = "rodmag.app.designs:evaluate"   # default: ``default_evaluator``
+        evaluator = "lattice"      # a registered name; default: ``default_evaluator``
         store = "results.sqlite"   # relative to the working folder; default: <file stem>.sqlite
         outputs = ["poisson_ratio", "converged"]   # default: all
         workers = 2                # default: all cores
@@ -1051,7 +1394,10 @@ def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
 
     Unknown keys and wrong types raise ValueError naming the key and the valid choices; so do
     parameter names the evaluator does not declare (its ``parameters`` attribute), and outputs
-    it does not give (its ``outputs`` attribute).
+    it does not give (its ``outputs`` attribute). The evaluator must be a registered name
+    (:func:`resolve_evaluator`) unless ``allow_any_evaluator``; ``default_evaluator`` comes
+    from the caller's code and is trusted. A spec whose points exceed the memory limit is
+    refused (:meth:`SweepSpec.check_size`).
 
     Returns
     -------
@@ -1060,13 +1406,7 @@ def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
         ``timeout``, ``retry_failed``.
     """
     path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"no sweep file {str(path)!r}")
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    doc = read_toml(path, "sweep file")
     _check_table(doc, _TOP_KEYS, str(path))
     table = doc.get("sweep", {})
     _check_table(table, _SWEEP_KEYS, "[sweep]")
@@ -1077,7 +1417,10 @@ def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
     if evaluator is None:
         raise ValueError(f"{path}: [sweep].evaluator is not given and no default evaluator was "
                          "passed; name one as 'package.module:function'")
-    fn = resolve_evaluator(evaluator)
+    if "evaluator" in table:
+        fn = resolve_evaluator(evaluator, allow_any=allow_any_evaluator)
+    else:
+        fn = resolve_evaluator(evaluator, allow_any=True)  # the caller's own default
     declared = getattr(fn, "parameters", None)
     outputs = table.get("outputs")
     if outputs is not None:
@@ -1120,6 +1463,12 @@ def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
                          seed=table.get("seed", 0), fixed=fixed)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{path}: {exc}") from None
+    try:
+        spec.check_size(max_memory)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    if "evaluator" not in table:
+        evaluator = fn  # trusted: passed on as the callable, not as a name to check again
     settings = {"evaluator": evaluator, "store": table.get("store"), "outputs": outputs,
                 "workers": table.get("workers"), "timeout": table.get("timeout"),
                 "retry_failed": table.get("retry_failed", False)}
@@ -1127,8 +1476,9 @@ def load_spec(path, default_evaluator=None) -> tuple[SweepSpec, dict]:
 
 
 def run_sweep_file(path, *, default_evaluator=None, scheduler: str | None = None,
-                   resume: bool = False,
-                   out=None, workers: int | None = None, progress: bool = True) -> SweepResult:
+                   resume: bool = False, out=None, workers: int | None = None,
+                   progress: bool = True, allow_any_evaluator: bool = False,
+                   max_memory: float | None = None) -> SweepResult:
     """``rodmag sweep SWEEP.toml [--scheduler ADDRESS] [--resume] [--out FILE]``.
 
     ``out`` overrides ``[sweep].store`` (default ``<file stem>.sqlite`` in the working
@@ -1136,10 +1486,12 @@ def run_sweep_file(path, *, default_evaluator=None, scheduler: str | None = None
     ``workers`` is not used. See :func:`load_spec` for the file and :func:`sweep` for the run.
     """
     path = Path(path)
-    spec, st = load_spec(path, default_evaluator)
+    spec, st = load_spec(path, default_evaluator, allow_any_evaluator=allow_any_evaluator,
+                         max_memory=max_memory)
     store = out if out is not None else st["store"] or f"{path.stem}.sqlite"
     if scheduler is None and workers is None:
         workers = st["workers"]
     return sweep(st["evaluator"], spec, store=store, workers=workers, scheduler=scheduler,
                  resume=resume, progress=progress, timeout=st["timeout"],
-                 outputs=st["outputs"], retry_failed=st["retry_failed"])
+                 outputs=st["outputs"], retry_failed=st["retry_failed"],
+                 allow_any_evaluator=allow_any_evaluator, max_memory=max_memory)

@@ -53,6 +53,10 @@ def echo_pid(p):
     return {"y": p["x"] + 1.0}
 
 
+# sweep files may name only registered evaluators: the ones of these tests
+sw.register_evaluator("tests.app.test_sweep:square", square)
+
+
 def _table(store):
     df = sw.read_store(store).to_dataframe()
     return df.drop(columns=BOOKKEEPING).sort_values("id").reset_index(drop=True)
@@ -343,7 +347,7 @@ EV = "[sweep]\nevaluator = 'tests.app.test_sweep:square'\n"
     ("[sweep]\noutputs = ['poisson']\n[parameters.alpha_deg]\nvalues = [60]\n",
      r"\[sweep\]\.outputs: unknown output 'poisson'; valid outputs: .*'poisson_ratio'"),
     ("[sweep]\nevaluator = 'nosuchmodule:f'\n[parameters.x]\nvalues = [1]\n",
-     r"cannot import module 'nosuchmodule'"),
+     r"'nosuchmodule:f' is not a registered evaluator"),
     ("[sweeps]\n[parameters.x]\nvalues = [1]\n", r"unknown key 'sweeps'"),
     ("[sweep]\nmethod = 'grid'\n", r"no \[parameters.NAME\] table"),
 ])
