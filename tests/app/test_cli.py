@@ -1,5 +1,5 @@
-"""The command line: main() for every command, with its exit code (0 done, 1 not converged or a
-failed study, 2 bad input)."""
+"""The command line: main() for every command, with its exit code (0 done, 1 not converged, a
+failed study or failed designs, 2 bad input, 3 internal error)."""
 
 import json
 from pathlib import Path
@@ -100,3 +100,40 @@ def test_validate_exit_code_follows_failures(tmp_path, monkeypatch):
                         lambda out_dir, quick=False: report.ValidationReport(
                             Path(out_dir) / "report.md", Path(out_dir) / "r.html"))
     assert cli.main(["validate", "--out", str(tmp_path), "--quick"]) == 0
+
+
+def test_internal_error_is_one_line_exit_3_traceback_only_with_debug(tmp_path, capsys,
+                                                                     monkeypatch):
+    def boom(*args, **kwargs):
+        raise KeyError("unexpected")
+
+    monkeypatch.setattr(cli, "run_case", boom)
+    case = _small_case(tmp_path)
+    monkeypatch.delenv("RODMAG_DEBUG", raising=False)
+    assert cli.main(["solve", str(case), "--out", str(tmp_path / "o")]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "please report" in err and "KeyError" in err
+    assert "Traceback" not in err
+    monkeypatch.setenv("RODMAG_DEBUG", "1")
+    assert cli.main(["solve", str(case), "--out", str(tmp_path / "o")]) == 3
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_help_documents_the_exit_codes(capsys):
+    for argv in (["--help"], ["solve", "--help"], ["sweep", "--help"]):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+        out = capsys.readouterr().out
+        assert "exit codes:" in out and "3  internal error" in out
+    assert "RODMAG_DEBUG" in cli.__doc__ and "internal error" in cli.__doc__
+
+
+def test_existing_results_need_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    case = _small_case(tmp_path)
+    assert cli.main(["solve", str(case), "--out", str(out)]) == 0
+    first = (out / "summary.json").read_bytes()
+    assert cli.main(["solve", str(case), "--out", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "summary.json").read_bytes() == first  # nothing lost
+    assert cli.main(["solve", str(case), "--out", str(out), "--force"]) == 0
