@@ -421,11 +421,13 @@ class UnitCellConvergence:
 
 
 def unit_cell_convergence(params: UnitCellParameters, rod_elements=(1, 2, 4, 8, 16),
-                          fem_fractions=(2.0, 3.0, 4.0)) -> UnitCellConvergence:
+                          fem_fractions=(1.0, 2.0, 4.0)) -> UnitCellConvergence:
     """Rod and FEM refinement on ``params``'s cell (rigid joints as in params).
 
     fem_fractions: element sizes t / f. The FEM reference is Richardson-extrapolated from the
-    two finest meshes with the rate observed on the three finest (finest value if not monotone).
+    three finest meshes (``validation.convergence.richardson``; finest value if not monotone).
+    Body-fitted meshes are nested when the fractions are f_0 2^i (e.g. 1, 2, 4): the base mesh
+    split i times; otherwise each size is meshed afresh (results then scatter by ~1 %).
     """
     qty = "poisson" if params.kind == "mechanical" else "right_ux"
     p1 = replace(params, strains=(params.strain,))
@@ -438,8 +440,12 @@ def unit_cell_convergence(params: UnitCellParameters, rod_elements=(1, 2, 4, 8, 
     rref = rv[-1]
     rv, rt = np.array(rv[:-1]), np.array(rt[:-1])
     fv, ft, fd, fs = [], [], [], []
-    for f in fem_fractions:
-        r = fem_unit_cell(p1, element_size=params.t / f)
+    fr = np.asarray(fem_fractions, float)
+    levels = np.log2(fr / fr[0])
+    nested = params.mesh == "body_fitted" and np.allclose(levels, np.round(levels))
+    for i, f in enumerate(fem_fractions):
+        r = fem_unit_cell(p1, element_size=params.t / f,
+                          refinements=int(round(levels[i])) if nested else 0)
         fv.append(float(r[qty][-1]))
         ft.append(r["wall_time"])
         fd.append(r["n_dofs"])
