@@ -27,9 +27,13 @@ model uses ``M_c = M`` and no (E5). Both are exact for a uniform field.
 
 Variations: ``x <- x + dx`` and ``R <- exp(skew(dtheta)) R`` (spatial spins). The tangent
 returned is the Hessian of the element energy in that chart at the current state; it is
-symmetric, and it is the exact Jacobian of the residual at equilibrium (away from it the
-two differ by ``-1/2 skew(r_theta)`` on the rotational diagonal blocks, which does not
-affect quadratic convergence). Element DOF order: ``[x_a, theta_a, x_b, theta_b]``.
+symmetric. The Jacobian of the residual differs from it by ``-1/2 skew(r_theta)`` on the
+rotational diagonal blocks (``r_theta`` the elastic and magnetic nodal moment). At an
+equilibrium ``r_theta`` vanishes except at nodes carrying an applied (dead) moment M,
+where it is ``lambda M``: there the system adds ``-1/2 skew(lambda M)`` to the assembled
+tangent (``rodmag.system``, "Dead nodal moments"), so that tangent and Jacobian agree at
+every equilibrium and Newton stays quadratic. Element DOF order:
+``[x_a, theta_a, x_b, theta_b]``.
 
 Internally the derivatives are formed in local coordinates (every 3-vector resolved in
 ``La``): ``[u_a, u_b, a, b]`` with ``dx = La u`` and ``dtheta = La a``.

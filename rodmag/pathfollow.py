@@ -142,7 +142,7 @@ def follow_path(
     lam = 0.0
     r, K, _, fscale = system.evaluate(state, lam)
     dr_dlam = system.load_derivative(state, lam)
-    lu = factorize(K)
+    lu = factorize(K, system.symmetric_tangent)
     dq_t = -lu.solve(dr_dlam)
     q_ref = float(_norm(dq_t * wf))
     if q_ref == 0.0 or not np.isfinite(q_ref):
@@ -153,8 +153,8 @@ def follow_path(
 
     lams = [0.0]
     arcs = [0.0]
-    negs = [tangent_inertia(K)]
-    lows = [lowest_eigenvalue(K)]
+    negs = [tangent_inertia(K, system.symmetric_tangent)]
+    lows = [lowest_eigenvalue(K, system.symmetric_tangent)]
     positions = [state.x.copy()]
     rotations = [state.R.copy()]
     iters = []
@@ -169,7 +169,7 @@ def follow_path(
         # predictor along the tangent
         dr_dlam = system.load_derivative(state, lam)
         r, K, _, fscale = system.evaluate(state, lam)
-        lu = factorize(K)
+        lu = factorize(K, system.symmetric_tangent)
         dq_t = -lu.solve(dr_dlam)
         dlam = ds / np.sqrt(norm2(dq_t) + 1.0)
         if prev_dq is not None:
@@ -188,7 +188,7 @@ def follow_path(
             if rn <= options.rtol * fscale + options.atol + system.roundoff_force:
                 ok = True
                 break
-            lu = factorize(K)
+            lu = factorize(K, system.symmetric_tangent)
             dq_r = -lu.solve(system.reduce(r))
             dq_t = -lu.solve(system.load_derivative(trial, lam + Dlam))
             a = norm2(dq_t) + 1.0
@@ -225,8 +225,8 @@ def follow_path(
         prev_dq, prev_dlam = Dq, Dlam
         lams.append(lam)
         arcs.append(arcs[-1] + ds)
-        negs.append(tangent_inertia(K))
-        lows.append(lowest_eigenvalue(K))
+        negs.append(tangent_inertia(K, system.symmetric_tangent))
+        lows.append(lowest_eigenvalue(K, system.symmetric_tangent))
         positions.append(state.x.copy())
         rotations.append(state.R.copy())
         iters.append(it)

@@ -193,7 +193,7 @@ class SolveResult:
     def negative_eigenvalues(self) -> int:
         """Number of negative eigenvalues of the tangent at this state (0: stable)."""
         _, K, _, _ = self.system.evaluate(self.state, self.load_factor)
-        return tangent_inertia(K)
+        return tangent_inertia(K, self.system.symmetric_tangent)
 
     def write_vtu(self, path) -> None:
         """Write the deformed network to a VTU file for ParaView (see rodmag.export)."""

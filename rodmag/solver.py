@@ -3,7 +3,8 @@
 ``solve(network, field, steps)`` raises the load factor lambda from 0 to 1 in ``steps``
 equal increments (lambda scales the field, the prescribed values and the nodal loads).
 Each increment is solved by Newton's method on the free DOFs with the consistent tangent
-(a symmetric sparse matrix, factorised by SuperLU) and a backtracking line search on the
+(a sparse matrix factorised by SuperLU: symmetric, or non-symmetric under dead nodal
+moments, see ``rodmag.system``) and a backtracking line search on the
 residual norm. An increment that fails is halved (automatic step cutting) and the step
 grows back after successes. The result keeps the last converged state whatever happens.
 
@@ -125,7 +126,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions) -> 
         if it == options.max_iterations:
             break
         try:
-            lu = factorize(K)
+            lu = factorize(K, system.symmetric_tangent)
             dq_free = -lu.solve(system.reduce(r))
         except RuntimeError as exc:  # singular factor
             return NewtonOutcome(state, False, it, residuals, f"tangent is singular ({exc})")

@@ -8,6 +8,16 @@ vectors ``[dx, dy, dz, dtheta_x, dtheta_y, dtheta_z]`` per node, applied as
 The residual is the gradient of the total potential energy
 ``Pi = sum_e (elastic_e + lambda * magnetic_e) - lambda F . u`` (F the dead nodal loads),
 so it is force-like: N for displacement DOFs and N m for rotation DOFs.
+
+Dead nodal moments. A moment M of fixed direction does work that is not a function of the
+rotation in the spatial-spin chart, and the Jacobian of the elastic residual in that chart
+is the element Hessian K minus ``1/2 skew(r_theta)`` at every node (``rodmag.element``). At
+equilibrium ``r_theta = lambda M`` where a moment is applied and zero elsewhere, so the
+exact Jacobian there is ``K - 1/2 skew(lambda M)`` on the rotation block of each loaded
+node. The tangent includes that term (``moment_tangent``), which keeps Newton quadratic
+under 3D dead moments; it makes the tangent non-symmetric, so ``symmetric_tangent`` is
+False for such loads and the linear solves use a general LU (``rodmag.linsolve``). Without
+moment loads nothing changes: the tangent is the symmetric Hessian.
 """
 
 from __future__ import annotations
@@ -116,6 +126,12 @@ class System:
         self.free_map = index[rep]
         self.n_free = self.free.size
         self.loads = network.load_array().ravel()
+        #: (n_free, n_free) csr per unit load factor: -1/2 skew(M) on the rotation block of
+        #: every node with an applied moment M (module docstring), or None without moments
+        self.moment_tangent = self._moment_tangent()
+        #: False when ``moment_tangent`` makes the tangent non-symmetric
+        self.symmetric_tangent = self.moment_tangent is None
+        self._last_lam = 0.0
         self.element_length = float(np.median(self.elements.reference_length))
         self._check_rigid_body_modes(fixed, master, tied)
         self.pattern = Pattern(self.edofs, self.free_map, self.free_map)
@@ -147,6 +163,31 @@ class System:
         # DOF scaling for norms: forces in N, moments divided by a length
         self.dof_scale = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / self.element_length)],
                                  self.n_nodes)
+
+    def _moment_tangent(self):
+        moments = self.loads.reshape(-1, 6)[:, 3:]
+        nodes = np.flatnonzero(np.any(moments != 0.0, axis=1))
+        rows, cols, vals = [], [], []
+        for n in nodes:
+            half = 0.5 * moments[n]
+            S = np.array([[0.0, half[2], -half[1]],  # -1/2 skew(M)
+                          [-half[2], 0.0, half[0]],
+                          [half[1], -half[0], 0.0]])
+            fm = self.free_map[6 * n + 3:6 * n + 6]
+            for i in range(3):
+                for j in range(3):
+                    if fm[i] >= 0 and fm[j] >= 0 and S[i, j] != 0.0:
+                        rows.append(fm[i])
+                        cols.append(fm[j])
+                        vals.append(S[i, j])
+        if not vals:
+            return None
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_free, self.n_free))
+
+    def _with_moments(self, K, lam: float):
+        if self.moment_tangent is None or lam == 0.0:
+            return K
+        return (K + lam * self.moment_tangent).tocsr()
 
     # ------------------------------------------------------------------ checks
     def _check_rigid_body_modes(self, fixed: np.ndarray, master: np.ndarray,
@@ -247,6 +288,7 @@ class System:
         Energies are [elastic, magnetic] per element.
         """
         B, dB, d2B = self._field_rows(state)
+        self._last_lam = float(lam)
         evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, self._ke,
                           self._energy,
                           parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
@@ -257,11 +299,12 @@ class System:
 
         Returns (residual (n_dofs,) float, N / N m; free-free tangent (n_free, n_free) csr,
         or None when ``tangent=False``; dict of energies ``elastic``, ``magnetic``,
-        ``external_work``, J; force scale, N, see :meth:`force_scale`).
+        ``external_work``, J; force scale, N, see :meth:`force_scale`). The tangent includes
+        the dead-moment term ``lam * moment_tangent`` (module docstring).
         """
         fe, ke, energy = self.element_terms(state, lam)
         r = scatter_vector(self.edofs, fe, self.n_dofs) - lam * self.loads
-        K = self.pattern.assemble(ke) if tangent else None
+        K = self._with_moments(self.pattern.assemble(ke), lam) if tangent else None
         u = (state.x - self.X0).ravel()
         work = lam * (self.loads.reshape(-1, 6)[:, :3].ravel() @ u)
         energies = dict(elastic=float(energy[:, 0].sum()), magnetic=float(energy[:, 1].sum()),
@@ -270,7 +313,7 @@ class System:
 
     def last_tangent(self):
         """Free-free tangent (csr) of the state last passed to :meth:`element_terms`."""
-        return self.pattern.assemble(self._ke)
+        return self._with_moments(self.pattern.assemble(self._ke), self._last_lam)
 
     def force_scale(self, state: State, lam: float) -> float:
         """Size of the forces in play (N): the stress resultants and the dead loads.
