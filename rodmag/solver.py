@@ -8,6 +8,18 @@ moments, see ``rodmag.system``) and a backtracking line search on the
 residual norm. An increment that fails is halved (automatic step cutting) and the step
 grows back after successes. The result keeps the last converged state whatever happens.
 
+A solve always ends: besides ``max_step_cuts`` (consecutive cuts), the total number of
+increments (``max_increments``), the smallest increment (``min_step``) and the wall time
+(``max_wall_time``) are bounded, and the result then says why it stopped
+(``converged=False``, ``message``). When the tangent lost definiteness in the failed
+increments (a negative pivot appeared) the message names a limit point: a load-controlled
+solve cannot pass it, ``rodmag.follow_path`` can.
+
+No silent inversion: an increment that leaves an element with a non-positive stretch
+(``1 + axial strain = Gamma_1 / Gamma0_1 <= 0``, the section turned inside out) is failed
+and cut like a diverged one. Strains beyond the model's range (``|axial strain| > 0.5`` or
+``|shear strain| > 0.5``, ``STRAIN_WARNING``) are reported in ``SolveResult.warnings``.
+
 Options (``SolverOptions``):
 
 =====================  =========  ====================================================
@@ -16,7 +28,13 @@ option                 default    meaning
 rtol                   1e-9       converged when |r| <= rtol * force scale + atol
 atol                   0.0        absolute residual tolerance (N; moments / element length)
 max_iterations         30         Newton iterations per increment
-max_step_cuts          10         halvings of an increment before giving up
+max_step_cuts          10         consecutive halvings of an increment before giving up
+max_increments         10000      attempted increments in all (failed ones included);
+                                  ``steps`` (per load-factor goal) may not exceed it
+min_step               1e-4       smallest increment, relative to the nominal one
+                                  ``(goal - start) / steps``; a cut below it ends the solve
+max_wall_time          None       s; stop (not converged) once the solve has run this long
+                                  (checked between Newton iterations); None: no limit
 line_search            True       backtracking on |r| (Armijo, halving)
 max_line_search        8          trial step lengths per iteration
 max_increment_angle    1.0        rad; larger rotation increments are scaled down
@@ -36,6 +54,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._linalg import vector_norm as _norm
+from ._memory import BYTES_PER_INCREMENT, check_memory
 from .assembly import scatter_vector
 from .fields import Field
 from .linsolve import factorize
@@ -58,18 +77,32 @@ class SolverOptions:
     max_increment_angle: float = 1.0
     relax_positions: bool = True
     relax_angle: float = 0.0
+    max_increments: int = 10_000
+    min_step: float = 1e-4
+    max_wall_time: float | None = None
 
     def __post_init__(self):
-        for name in ("rtol", "max_increment_angle"):
+        for name in ("rtol", "atol", "max_increment_angle", "relax_angle", "min_step",
+                     "max_wall_time"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite positive number, got {v!r}")
-        if not (np.isfinite(self.atol) and self.atol >= 0):
-            raise ValueError(f"atol must be a finite non-negative number, got {self.atol!r}")
-        for name in ("max_iterations", "max_step_cuts", "max_line_search"):
+            if v is None and name == "max_wall_time":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise TypeError(f"{name} must be a number, got {v!r}")
+            positive = name in ("rtol", "max_increment_angle", "max_wall_time")
+            if not np.isfinite(v) or (v <= 0 if positive else v < 0):
+                kind = "positive" if positive else "non-negative"
+                raise ValueError(f"{name} must be a finite {kind} number, got {v!r}")
+        if self.min_step >= 1.0:
+            raise ValueError(f"min_step must be less than 1 (relative to the nominal "
+                             f"increment), got {self.min_step!r}")
+        for name in ("max_iterations", "max_step_cuts", "max_line_search", "max_increments"):
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise ValueError(f"{name} must be a non-negative integer, got {v!r}")
+            lo = 1 if name == "max_increments" else 0
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise TypeError(f"{name} must be an integer >= {lo}, got {v!r}")
+            if not isinstance(v, (int, np.integer)) or v < lo:
+                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
 
 
 @dataclass
@@ -81,6 +114,12 @@ class NewtonOutcome:
     iterations: int
     residuals: list = field(default_factory=list)
     message: str = ""
+    #: negative pivots of the first and the most negative-pivoted factorisation of the
+    #: increment (symmetric factorisations only; -1 when not known)
+    first_negative_pivots: int = -1
+    max_negative_pivots: int = -1
+    #: True when the increment stopped because the wall-time limit was reached
+    timed_out: bool = False
 
 
 def _relax_positions(system: System, state: State, lam: float) -> State:
@@ -111,27 +150,51 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     return system.apply(state, dq)
 
 
-def newton(system: System, state: State, lam: float, options: SolverOptions) -> NewtonOutcome:
-    """Solve r(q, lam) = 0 on the free DOFs from ``state`` (prescribed DOFs already set)."""
+def _negative_pivots(lu) -> int:
+    """Negative pivots of a factorisation that kept the symmetric ordering, else -1."""
+    if np.array_equal(lu.perm_r, lu.perm_c):
+        return int(np.count_nonzero(lu.U.diagonal() < 0.0))
+    return -1
+
+
+def newton(system: System, state: State, lam: float, options: SolverOptions,
+           deadline: float | None = None) -> NewtonOutcome:
+    """Solve r(q, lam) = 0 on the free DOFs from ``state`` (prescribed DOFs already set).
+
+    ``deadline`` (a ``time.perf_counter()`` value, s) stops the iterations once passed.
+    """
     scale_vec = system.dof_scale[system.free]
     residuals = []
+    pivots = []
+
+    def outcome(st, ok, it, msg, timed_out=False):
+        return NewtonOutcome(st, ok, it, residuals, msg,
+                             pivots[0] if pivots else -1, max(pivots) if pivots else -1,
+                             timed_out)
+
     r, K, _, fscale = system.evaluate(state, lam)
     rn = float(_norm(system.reduce(r) * scale_vec))
     residuals.append(rn)
     for it in range(options.max_iterations + 1):
         if not np.isfinite(rn):
-            return NewtonOutcome(state, False, it, residuals, "residual is not finite")
+            return outcome(state, False, it, "residual is not finite")
         if rn <= options.rtol * fscale + options.atol + system.roundoff_force:
-            return NewtonOutcome(state, True, it, residuals, "converged")
+            return outcome(state, True, it, "converged")
         if it == options.max_iterations:
             break
+        if deadline is not None and time.perf_counter() > deadline:
+            return outcome(state, False, it, "wall-time limit reached", timed_out=True)
         try:
             lu = factorize(K, system.symmetric_tangent)
             dq_free = -lu.solve(system.reduce(r))
         except RuntimeError as exc:  # singular factor
-            return NewtonOutcome(state, False, it, residuals, f"tangent is singular ({exc})")
+            return outcome(state, False, it, f"tangent is singular ({exc})")
+        if system.symmetric_tangent:
+            p = _negative_pivots(lu)
+            if p >= 0:
+                pivots.append(p)
         if not np.all(np.isfinite(dq_free)):
-            return NewtonOutcome(state, False, it, residuals, "Newton increment is not finite")
+            return outcome(state, False, it, "Newton increment is not finite")
         dq = system.expand(dq_free)
         # keep rotation increments in the region where the update is well behaved
         rot = dq.reshape(-1, 6)[:, 3:]
@@ -156,17 +219,16 @@ def newton(system: System, state: State, lam: float, options: SolverOptions) -> 
                     break
             alpha *= 0.5
         if best is None:
-            return NewtonOutcome(state, False, it + 1, residuals,
-                                 "line search found no finite state")
+            return outcome(state, False, it + 1, "line search found no finite state")
         if best[3] is None:  # the best trial was not the last one evaluated
             r_b, K_b, _, fs_b = system.evaluate(best[1], lam)
             best = (best[0], best[1], r_b, K_b, fs_b)
         rn, state, r, K, fscale = best
         residuals.append(rn)
-    return NewtonOutcome(state, False, options.max_iterations, residuals,
-                         f"no convergence in {options.max_iterations} iterations "
-                         f"(|r| = {rn:.3e}, tolerance "
-                         f"{options.rtol * fscale + options.atol + system.roundoff_force:.3e})")
+    return outcome(state, False, options.max_iterations,
+                   f"no convergence in {options.max_iterations} iterations "
+                   f"(|r| = {rn:.3e}, tolerance "
+                   f"{options.rtol * fscale + options.atol + system.roundoff_force:.3e})")
 
 
 def solve(
@@ -210,8 +272,12 @@ def solve(
         ``converged``, ``load_factor`` (last converged), per-step records, the state.
     """
     t0 = time.perf_counter()
+    options = options or SolverOptions()
+    if not isinstance(options, SolverOptions):
+        raise TypeError(f"options must be a SolverOptions, got {options!r}")
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+    steps = int(steps)
     if load_factors is None:
         goals = np.array([float(load_factor)])
     else:
@@ -221,9 +287,16 @@ def solve(
     if not np.all(np.isfinite(goals)):
         raise ValueError(f"load factors must be finite, got {goals.tolist()}")
     lam_end = float(goals[-1])
-    options = options or SolverOptions()
-    if not isinstance(options, SolverOptions):
-        raise TypeError(f"options must be a SolverOptions, got {options!r}")
+    n_nominal = steps * goals.size
+    per_increment = BYTES_PER_INCREMENT + (96 * network.n_nodes if history else 0)
+    if n_nominal > options.max_increments:
+        raise ValueError(
+            f"steps={steps} makes {n_nominal} increments, more than "
+            f"SolverOptions.max_increments={options.max_increments} (their records alone need "
+            f"about {n_nominal * per_increment / 1e9:.3g} GB); use fewer steps or raise "
+            "max_increments")
+    check_memory(n_nominal * per_increment, f"steps={steps} (the increment records)")
+    deadline = None if options.max_wall_time is None else t0 + float(options.max_wall_time)
     system = System(network, field, magnetic_model)
     state = system.initial_state()
     lam = 0.0
@@ -232,33 +305,67 @@ def solve(
     converged = True
     kept = [(0.0, state.x.copy(), state.R.copy())] if history else []
     milestones = []
+    limit_hint = False  # a failed increment from the current state lost definiteness
+
+    def stopped(reason):
+        hint = (f"; limit point near lambda = {lam:.6g}: use rodmag.follow_path to pass it"
+                if limit_hint else "")
+        return (f"stopped at load factor {lam:.6g} of {lam_end:.6g}: {reason}{hint}; the "
+                "result holds the last converged state")
+
     for goal in goals:
         nominal = (goal - lam) / steps
+        floor = options.min_step * abs(nominal)
         dlam = nominal
         cuts = 0  # consecutive halvings of the current increment
         while abs(goal - lam) > 1e-14 * max(1.0, abs(goal)):
+            if len(records) >= options.max_increments:
+                converged = False
+                message = stopped(f"{len(records)} increments attempted "
+                                  f"(SolverOptions.max_increments)")
+                break
+            if deadline is not None and time.perf_counter() > deadline:
+                converged = False
+                message = stopped(f"wall-time limit of {options.max_wall_time:g} s reached "
+                                  "(SolverOptions.max_wall_time)")
+                break
             target = lam + dlam
             if (dlam > 0 and target > goal) or (dlam < 0 and target < goal):
                 target = goal
             trial = system.set_prescribed(state, lam, target)
-            out = newton(system, trial, target, options)
+            out = newton(system, trial, target, options, deadline)
             records.append(StepRecord(target, out.iterations, out.residuals, out.converged,
                                       out.message))
             if out.converged:
                 state, lam, cuts = out.state, target, 0
+                limit_hint = False
                 if history:
                     kept.append((lam, state.x.copy(), state.R.copy()))
                 if abs(dlam) < abs(nominal):  # grow back after a cut
                     dlam = float(np.sign(nominal)) * min(abs(nominal), 2.0 * abs(dlam))
                 continue
+            if out.first_negative_pivots >= 0 and \
+                    out.max_negative_pivots > out.first_negative_pivots:
+                limit_hint = True
+            if out.timed_out:
+                converged = False
+                message = stopped(f"wall-time limit of {options.max_wall_time:g} s reached "
+                                  f"in the increment to {target:.6g} "
+                                  "(SolverOptions.max_wall_time)")
+                break
             cuts += 1
             if cuts > options.max_step_cuts:
                 converged = False
-                message = (f"stopped at load factor {lam:.6g} of {lam_end:.6g}: the increment "
-                           f"to {target:.6g} failed after {options.max_step_cuts} step cuts "
-                           f"({out.message}); the result holds the last converged state")
+                message = stopped(f"the increment to {target:.6g} failed after "
+                                  f"{options.max_step_cuts} step cuts ({out.message})")
                 break
             dlam = 0.5 * (target - lam)
+            if abs(dlam) < floor:
+                converged = False
+                message = stopped(f"the increment to {target:.6g} failed ({out.message}) and "
+                                  f"a cut would go below SolverOptions.min_step = "
+                                  f"{options.min_step:g} of the nominal increment")
+                break
         if not converged:
             break
         milestones.append((float(goal), state.x.copy(), state.R.copy()))
