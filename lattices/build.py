@@ -5,10 +5,19 @@ start node to its end node (rightward or upward), with a rectangular section of 
 (in-plane, along d2) and depth ``depth`` (along d3 = z), so that struts meeting at a node share it
 (a rigid joint, DESIGN.md "Joints").
 
-Rigid end zones: ``rigid_end_length`` is either a length in m, put at every rib end that is a
-joint (a node with two or more ribs; never at a free or cut end), or ``"joint"``, which puts at
-each joint end the strut-overlap length ``(t/2) / tan(theta/2)`` of
+Joints (:mod:`lattices.joints`, DESIGN.md "Joints of stocky lattices"): ``joint_model`` says
+how the struts' overlap at a joint is modelled -- ``"plain"`` (rods flexible up to the node),
+``"rigid_overlap"`` (rigid end zones over the whole overlap ``(t/2) / tan(theta/2)``), the other
+candidates of :data:`lattices.joints.JOINT_MODELS`, default
+:data:`lattices.joints.DEFAULT_JOINT_MODEL` (the rule chosen against the converged continuum by
+``validation.joints``).
+
+Rigid end zones given explicitly: ``rigid_end_length`` is either a length in m, put at every rib
+end that is a joint (a node with two or more ribs; never at a free or cut end), or ``"joint"``,
+which puts at each joint end the strut-overlap length ``(t/2) / tan(theta/2)`` of
 :meth:`LatticeGeometry.joint_lengths` (theta: the smallest angle to another rib at the joint).
+A non-zero ``rigid_end_length`` replaces the joint model (giving both is an error); 0 or None
+leaves the joint to ``joint_model``.
 """
 
 from __future__ import annotations
@@ -19,11 +28,12 @@ import numpy as np
 
 import rodmag as rm
 
+from . import joints as _joints
 from .cylinder import CYLINDER_BOUNDARY_NAMES, CylinderGeometry
 from .magnetization import evaluate_magnetization
 from .tiling import BOUNDARY_NAMES, LatticeGeometry
 
-__all__ = ["build_network", "build_cylinder_network", "rigid_end_lengths"]
+__all__ = ["build_network", "build_cylinder_network", "rigid_end_lengths", "network_pieces"]
 
 
 def rigid_end_lengths(geometry: LatticeGeometry, rigid_end_length=0.0) -> np.ndarray:
@@ -59,15 +69,49 @@ def rigid_end_lengths(geometry: LatticeGeometry, rigid_end_length=0.0) -> np.nda
     return lengths
 
 
+def _explicit_rigid(rigid_end_length) -> bool:
+    if rigid_end_length is None:
+        return False
+    if isinstance(rigid_end_length, str):
+        return True
+    try:
+        return float(rigid_end_length) != 0.0
+    except (TypeError, ValueError):
+        return True  # rigid_end_lengths raises the clear error
+
+
+def network_pieces(geometry: LatticeGeometry, rigid_end_length=None, joint_model=None) -> list:
+    """The rods of every rib (:func:`lattices.joints.rib_pieces`) for the builders' joint
+    arguments (see the module docstring)."""
+    if _explicit_rigid(rigid_end_length):
+        if joint_model is not None:
+            raise ValueError(
+                f"give either rigid_end_length (got {rigid_end_length!r}) or joint_model "
+                f"(got {joint_model!r}), not both")
+        ends = rigid_end_lengths(geometry, rigid_end_length)
+        t, L = geometry.cell.t, geometry.rib_lengths
+        out = []
+        for k in range(geometry.n_ribs):
+            ps = [_joints.Piece(0.0, float(ends[k, 0]), t, True)] if ends[k, 0] > 0 else []
+            ps.append(_joints.Piece(float(ends[k, 0]), float(L[k] - ends[k, 1]), t, False))
+            if ends[k, 1] > 0:
+                ps.append(_joints.Piece(float(L[k] - ends[k, 1]), float(L[k]), t, True))
+            out.append(ps)
+        return out
+    model = _joints.DEFAULT_JOINT_MODEL if joint_model is None else joint_model
+    return _joints.rib_pieces(geometry, _joints.check_joint_model(model))
+
+
 def build_network(
     geometry: LatticeGeometry,
     material,
     elements_per_strut: int = 8,
     magnetization=None,
-    rigid_end_length=0.0,
+    rigid_end_length=None,
     *,
     network=None,
     shear_coefficient: float = 5.0 / 6.0,
+    joint_model: str | None = None,
 ):
     """A rodmag network of the lattice and its boundary node sets.
 
@@ -81,17 +125,22 @@ def build_network(
     magnetization : None, pattern, function or (n_ribs, 3) array, A/m
         Residual magnetization in the global reference frame (see
         :func:`lattices.magnetization.evaluate_magnetization`); None: not magnetized.
-    rigid_end_length : float (m) or "joint"
-        Rigid end zones at joint ends (see the module docstring); 0: none.
+    rigid_end_length : None, float (m) or "joint"
+        Explicit rigid end zones at joint ends (see the module docstring); None or 0: the
+        joint is modelled by ``joint_model``.
     network : rodmag.Network, optional
         Add to this network instead of a new one.
     shear_coefficient : float
         Passed to ``rodmag.RectSection``.
+    joint_model : str, optional
+        One of :data:`lattices.joints.JOINT_MODELS`; None: the default
+        (:data:`lattices.joints.DEFAULT_JOINT_MODEL`).
 
     Returns
     -------
     network : rodmag.Network
-        Rod ``k`` added here corresponds to ``geometry.ribs[k]``.
+        With a rigid-zone joint model (all but ``"tapered"``) rod ``k`` added here corresponds
+        to ``geometry.ribs[k]``; ``"tapered"`` makes each rib several consecutive rods.
     node_sets : dict str -> (k,) int
         Network node ids of ``'left'``, ``'right'``, ``'bottom'``, ``'top'`` (each sorted along
         its side) and ``'nodes'``: the network id of every lattice node, (n_nodes,).
@@ -107,31 +156,21 @@ def build_network(
     ):
         raise ValueError(f"elements_per_strut must be an int >= 1, got {elements_per_strut!r}")
     M = evaluate_magnetization(geometry, magnetization)
-    ends = rigid_end_lengths(geometry, rigid_end_length)
-    section = rm.RectSection(
-        width=geometry.cell.t, depth=geometry.cell.depth, shear_coefficient=shear_coefficient
-    )
+    pieces = network_pieces(geometry, rigid_end_length, joint_model)
     net = rm.Network() if network is None else network
     ids = np.array([net.add_node(p) for p in geometry.nodes_3d], dtype=np.int64)
-    normal = (0.0, 0.0, 1.0)
     for k, (a, b) in enumerate(geometry.ribs):
-        net.add_rod(
-            int(ids[a]),
-            int(ids[b]),
-            section=section,
-            material=material,
-            elements=int(elements_per_strut),
-            normal=normal,
-            magnetization=M[k],
-            rigid_ends=(float(ends[k, 0]), float(ends[k, 1])),
-        )
+        _joints.add_rib(net, int(ids[a]), int(ids[b]), pieces[k], material=material,
+                        depth=geometry.cell.depth, elements=int(elements_per_strut),
+                        magnetization=M[k], shear_coefficient=shear_coefficient)
     node_sets = {name: ids[geometry.boundary[name]] for name in BOUNDARY_NAMES}
     node_sets["nodes"] = ids
     return net, node_sets
 
 
 def build_cylinder_network(geometry: CylinderGeometry, material, elements_per_strut: int = 8,
-                           magnetization=None, *, shear_coefficient: float = 5.0 / 6.0):
+                           magnetization=None, *, shear_coefficient: float = 5.0 / 6.0,
+                           joint_model: str | None = None, rigid_end_length=None):
     """A rodmag network of the wrapped lattice: curved rods, d3 outward.
 
     Parameters
@@ -143,10 +182,16 @@ def build_cylinder_network(geometry: CylinderGeometry, material, elements_per_st
     magnetization : pattern, function, (n_ribs, 3) array or None
         Evaluated on the *planar* array (A/m, planar frame), then carried into each rib's
         local frame (x -> hoop, y -> axial, z -> radial).
+    joint_model, rigid_end_length :
+        The joint (see the module docstring), from the planar array's geometry. A rib with
+        joint pieces (rigid zones or tapered sections) becomes consecutive curved rods: a rigid
+        zone is a one-element rod ``rodmag.network.RIGID_ZONE_FACTOR`` times stiffer (curved
+        rods take no ``rigid_ends``).
 
     Returns
     -------
-    network : rodmag.Network (rod k is rib k)
+    network : rodmag.Network (rod k is rib k for the plain model; otherwise each rib is one or
+        more consecutive rods, in rib order)
     node_sets : dict with ``'bottom_ring'``, ``'top_ring'`` and ``'nodes'`` (network id of
         every wrapped node).
     """
@@ -158,8 +203,8 @@ def build_cylinder_network(geometry: CylinderGeometry, material, elements_per_st
         raise ValueError(f"elements_per_strut must be an int >= 1, got {elements_per_strut!r}")
     planar = geometry.planar
     M = evaluate_magnetization(planar, magnetization)
-    section = rm.RectSection(width=planar.cell.t, depth=planar.cell.depth,
-                             shear_coefficient=shear_coefficient)
+    pieces = network_pieces(planar, rigid_end_length, joint_model)
+    stiff = _joints._rigid_material(material)
     net = rm.Network()
     ids = np.array([net.add_node(p) for p in geometry.nodes], dtype=np.int64)
     xy = np.asarray(planar.nodes)
@@ -167,24 +212,36 @@ def build_cylinder_network(geometry: CylinderGeometry, material, elements_per_st
     for k, (pa, pb) in enumerate(np.asarray(planar.ribs)):
         # the two half ribs that meet on the seam get half the elements each, so the whole
         # rib is discretised exactly like the others (and the answer keeps the symmetry)
-        n_el = max(1, int(elements_per_strut) // 2) if half[k] else int(elements_per_strut)
-        s = np.linspace(0.0, 1.0, n_el + 1)
+        n_flex = max(1, int(elements_per_strut) // 2) if half[k] else int(elements_per_strut)
         A, Bp = xy[pa], xy[pb]
-        pts2 = A[None, :] + s[:, None] * (Bp - A)[None, :]
-        path = geometry.map_points(pts2)
-        path[0] = geometry.nodes[geometry.planar_to_node[pa]]
-        path[-1] = geometry.nodes[geometry.planar_to_node[pb]]
-        normals = geometry.outward_normals(pts2)
-        t = (Bp - A) / np.linalg.norm(Bp - A)
-        th = pts2[:, 0] / geometry.radius
-        tangents = np.column_stack([-np.sin(th) * t[0], np.cos(th) * t[0],
-                                    np.full_like(th, t[1])])
+        L = float(np.linalg.norm(Bp - A))
+        t = (Bp - A) / L
         m = M[k]
         m_material = (m[0] * t[0] + m[1] * t[1], -m[0] * t[1] + m[1] * t[0], m[2])
-        net.add_rod(int(ids[geometry.ribs[k, 0]]), int(ids[geometry.ribs[k, 1]]),
-                    section=section, material=material, elements=n_el,
-                    path=path, normal=normals, tangents=tangents, magnetization=m_material,
-                    magnetization_frame="material")
+        ps = pieces[k]
+        longest = int(np.argmax([p.s1 - p.s0 for p in ps]))
+        start = int(ids[geometry.ribs[k, 0]])
+        for i, p in enumerate(ps):
+            n_el = n_flex if i == longest else 1
+            s = np.linspace(p.s0 / L, p.s1 / L, n_el + 1)
+            pts2 = A[None, :] + s[:, None] * (Bp - A)[None, :]
+            path = geometry.map_points(pts2)
+            if i == len(ps) - 1:
+                end = int(ids[geometry.ribs[k, 1]])
+            else:
+                end = net.add_node(path[-1])
+            path[0] = net.reference_positions[start]
+            path[-1] = net.reference_positions[end]
+            normals = geometry.outward_normals(pts2)
+            th = pts2[:, 0] / geometry.radius
+            tangents = np.column_stack([-np.sin(th) * t[0], np.cos(th) * t[0],
+                                        np.full_like(th, t[1])])
+            section = rm.RectSection(width=p.width, depth=planar.cell.depth,
+                                     shear_coefficient=shear_coefficient)
+            net.add_rod(start, end, section=section, material=stiff if p.rigid else material,
+                        elements=n_el, path=path, normal=normals, tangents=tangents,
+                        magnetization=m_material, magnetization_frame="material")
+            start = end
     sets = {name: ids[geometry.boundary[name]] for name in CYLINDER_BOUNDARY_NAMES}
     sets["nodes"] = ids
     return net, sets

@@ -22,7 +22,8 @@ def geom():
 
 @pytest.mark.parametrize("elements", [1, 4, 8])
 def test_counts(geom, material, elements):
-    net, sets = lt.build_network(geom, material, elements_per_strut=elements)
+    # the plain network: one rod of `elements` elements per rib (joint models add rigid zones)
+    net, sets = lt.build_network(geom, material, elements_per_strut=elements, joint_model="plain")
     assert len(net.rods) == geom.n_ribs == 228
     assert net.n_elements == elements * geom.n_ribs
     assert net.n_nodes == geom.n_nodes + (elements - 1) * geom.n_ribs

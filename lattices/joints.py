@@ -1,0 +1,260 @@
+"""Joint models of rod networks of stocky lattices (DESIGN.md "Joints of stocky lattices").
+
+Where struts of width t meet at angle theta, their rectangles overlap up to the *overlap length*
+
+    e = (t/2) / tan(theta/2)
+
+from the joint along each centreline (theta: the smallest angle to another rib at that end;
+:meth:`lattices.LatticeGeometry.joint_lengths`). The overlap is solid material: a plain rod
+network (the rods flexible up to the node) is too compliant for stocky struts; a rigid zone over
+the whole overlap is too stiff, because the joint itself deforms (the strut's root rotates in the
+elastic joint block). The models here, one rule from the geometry alone (no fitted constant per
+cell or angle):
+
+``"plain"``
+    no joint: rods flexible up to the nodes.
+``"rigid_overlap"``
+    rigid end zones of the overlap length e (``rigid_end_length="joint"`` of the builders).
+``"rigid_half_overlap"``
+    rigid end zones e/2.
+``"rigid_disc"``
+    rigid end zones of the joint disc's radius t/2 (the solid of :mod:`lattices.solid` has round
+    joints, discs of diameter t), whatever the angle.
+``"root"``
+    rigid overlap with the elastic root rotation of a strut built into a block of its own
+    material: O'Donnell (1960, J. Appl. Mech. 27, 461) gives the root rotation of a beam of
+    depth t clamped into an elastic half-plane as phi = 16.67 M / (pi E t^2) (plane stress, per
+    unit depth), which is the rotation of an extra flexible length c t with
+    c = 16.67 / (12 pi) = 0.442 (:data:`ROOT_FLEXIBILITY`). The rigid zone is the overlap less
+    that length, ``max(e - c t, 0)``: 0.424 t at 60 deg, 0 at 120 deg (the hexagonal joint is
+    plain). Closed form, geometric, reduces to plain as t -> 0 (e is proportional to t).
+``"rigid_centreline"``
+    rigid end zones up to where the neighbouring strut's facing edge crosses this strut's
+    centreline, ``(t/2) / sin(theta)``, never beyond the overlap: ``min(e, (t/2)/sin(theta))``
+    = ``e min(1, 1 / (2 cos^2(theta/2)))``. Beyond that point the strut's neutral axis is in its
+    own material only; nearer the node it runs inside the neighbour. 2/3 of the overlap at
+    60 deg (0.577 t), the whole overlap for theta >= 90 deg (where the centreline never enters
+    the neighbour's rectangle and the overlap e <= t/2 is the joint core).
+``"tapered"``
+    the section follows the solid's width near the joint: each joint end is split into
+    :data:`TAPER_PIECES` sub-rods over its overlap length e whose width is the solid's local
+    width (the chord of ``lattices.lattice_polygon`` perpendicular to the centreline through the
+    centreline point, connected part, made non-increasing away from the node: beyond the node
+    the chord runs obliquely through the neighbouring strut, whose material it is), averaged in
+    bending compliance (mean of 1/w^3) over the sub-rod. The rib then becomes several rods.
+
+The models become rod *pieces* per rib (:func:`rib_pieces`): ``(s0, s1, width, rigid)`` in m
+along the rib; :func:`add_rib` turns them into rods of a network (one rod with ``rigid_ends``
+when the width is uniform, so that rod k is rib k; several rods otherwise).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+import rodmag as rm
+
+__all__ = [
+    "JOINT_MODELS", "DEFAULT_JOINT_MODEL", "RIGID_MODELS", "ROOT_FLEXIBILITY", "TAPER_PIECES",
+    "Piece", "check_joint_model", "overlap_lengths", "joint_ends", "joint_angles",
+    "rigid_zone_lengths", "local_widths", "rib_pieces", "add_rib",
+]
+
+#: c of the root model: O'Donnell's root rotation 16.67 M / (pi E t^2) as an extra length c t
+ROOT_FLEXIBILITY = 16.67 / (12.0 * math.pi)
+#: sub-rods per joint end of the tapered model
+TAPER_PIECES = 3
+
+JOINT_MODELS: tuple[str, ...] = ("plain", "rigid_overlap", "rigid_half_overlap", "rigid_disc",
+                                 "root", "rigid_centreline", "tapered")
+#: the models that are rigid end zones (one rod per rib)
+RIGID_MODELS: tuple[str, ...] = ("plain", "rigid_overlap", "rigid_half_overlap", "rigid_disc",
+                                 "root", "rigid_centreline")
+#: the builders' default (chosen by validation.joints against the converged continuum)
+DEFAULT_JOINT_MODEL = "rigid_centreline"
+
+
+class Piece(NamedTuple):
+    """One rod of a rib: from s0 to s1 (m, along the rib from its start node), section width
+    (m, in-plane) and whether it is a rigid zone."""
+
+    s0: float
+    s1: float
+    width: float
+    rigid: bool
+
+
+def check_joint_model(model) -> str:
+    if model not in JOINT_MODELS:
+        raise ValueError(f"joint_model must be one of {JOINT_MODELS}, got {model!r}")
+    return model
+
+
+def joint_ends(geometry) -> np.ndarray:
+    """(n_ribs, 2) bool: rib ends at a joint (a node of two or more ribs)."""
+    return np.asarray(geometry.node_degree)[np.asarray(geometry.ribs)] >= 2
+
+
+def overlap_lengths(geometry, t: float | None = None) -> np.ndarray:
+    """(n_ribs, 2) m: the overlap length e = (t/2)/tan(theta/2) at each joint end (0 else)."""
+    return np.array(geometry.joint_lengths(t), dtype=float)
+
+
+def joint_angles(geometry, t: float | None = None) -> np.ndarray:
+    """(n_ribs, 2) rad: the smallest angle theta to another rib at each joint end (pi at free
+    and cut ends), from e = (t/2)/tan(theta/2)."""
+    t = geometry.cell.t if t is None else float(t)
+    e = overlap_lengths(geometry, t)
+    with np.errstate(divide="ignore"):
+        theta = 2.0 * np.arctan2(0.5 * t, e)
+    return np.where(joint_ends(geometry) & (e > 0), theta, math.pi)
+
+
+def rigid_zone_lengths(geometry, model: str, t: float | None = None) -> np.ndarray:
+    """(n_ribs, 2) m: rigid end-zone lengths of ``model`` (0 for "plain" and "tapered")."""
+    check_joint_model(model)
+    t = geometry.cell.t if t is None else float(t)
+    e = overlap_lengths(geometry, t)
+    joint = joint_ends(geometry)
+    if model in ("plain", "tapered"):
+        z = np.zeros_like(e)
+    elif model == "rigid_overlap":
+        z = e
+    elif model == "rigid_half_overlap":
+        z = 0.5 * e
+    elif model == "rigid_disc":
+        z = np.full_like(e, 0.5 * t)
+    elif model == "root":
+        z = np.maximum(e - ROOT_FLEXIBILITY * t, 0.0)
+    else:  # rigid_centreline
+        z = np.minimum(e, 0.5 * t / np.sin(joint_angles(geometry, t)))
+    return np.where(joint, z, 0.0)
+
+
+def local_widths(geometry, rib: int, s, polygon=None) -> np.ndarray:
+    """The solid's width (m) across rib ``rib`` at stations ``s`` (m from its start node): the
+    connected chord of ``lattices.lattice_polygon`` on the line perpendicular to the centreline
+    through the centreline point."""
+    import shapely
+
+    from .solid import lattice_polygon
+
+    poly = lattice_polygon(geometry) if polygon is None else polygon
+    a, b = (np.asarray(geometry.nodes)[i] for i in geometry.ribs[rib])
+    u = (b - a) / np.linalg.norm(b - a)
+    n = np.array([-u[1], u[0]])
+    reach = 4.0 * max(geometry.width, geometry.height)
+    out = []
+    for si in np.atleast_1d(np.asarray(s, dtype=float)):
+        p = a + si * u
+        line = shapely.LineString([p - reach * n, p + reach * n])
+        cut = poly.intersection(line)
+        parts = getattr(cut, "geoms", [cut])
+        pt = shapely.Point(p)
+        w = 0.0
+        for g in parts:
+            if g.length > 0 and g.distance(pt) <= 1e-9 * reach:
+                w = max(w, g.length)
+        out.append(w if w > 0 else geometry.cell.t)
+    return np.array(out)
+
+
+def rib_pieces(geometry, model: str, *, pieces: int = TAPER_PIECES, polygon=None):
+    """The rods of every rib under ``model``: list (one per rib) of lists of :class:`Piece`."""
+    check_joint_model(model)
+    t = geometry.cell.t
+    L = np.asarray(geometry.rib_lengths, dtype=float)
+    out = []
+    if model != "tapered":
+        z = rigid_zone_lengths(geometry, model)
+        too_long = z.sum(axis=1) >= L
+        if np.any(too_long):
+            r = int(np.flatnonzero(too_long)[0])
+            raise ValueError(f"joint_model={model!r}: rigid end zones {z[r].tolist()} m of rib "
+                             f"{r} leave no flexible length (rib length {L[r]!r} m)")
+        for k in range(geometry.n_ribs):
+            ps = []
+            if z[k, 0] > 0:
+                ps.append(Piece(0.0, float(z[k, 0]), t, True))
+            ps.append(Piece(float(z[k, 0]), float(L[k] - z[k, 1]), t, False))
+            if z[k, 1] > 0:
+                ps.append(Piece(float(L[k] - z[k, 1]), float(L[k]), t, True))
+            out.append(ps)
+        return out
+    from .solid import lattice_polygon
+
+    poly = lattice_polygon(geometry) if polygon is None else polygon
+    e = overlap_lengths(geometry)
+    e = np.where(joint_ends(geometry), e, 0.0)
+    q = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])  # Gauss points on (-1, 1)
+    wq = np.array([5.0, 8.0, 5.0]) / 18.0
+    for k in range(geometry.n_ribs):
+        if e[k].sum() >= L[k]:
+            raise ValueError(f"joint_model='tapered': overlaps {e[k].tolist()} m of rib {k} "
+                             f"cover it (length {L[k]!r} m)")
+        ends = []
+        for j in (0, 1):
+            if e[k, j] <= 0:
+                ends.append([])
+                continue
+            # pieces from the node outward; widths at their Gauss points, made non-increasing
+            # away from the node (the perpendicular chord beyond the node crosses the
+            # neighbouring strut obliquely, which is that strut's material, not this one's)
+            edges = np.linspace(0.0, e[k, j], pieces + 1)
+            d = (0.5 * (edges[:-1] + edges[1:])[:, None]
+                 + 0.5 * np.diff(edges)[:, None] * q[None, :]).ravel()
+            s_rib = d if j == 0 else L[k] - d
+            w = np.minimum.accumulate(local_widths(geometry, k, s_rib, poly)).reshape(pieces, 3)
+            w_eff = (w**-3.0 @ wq) ** (-1.0 / 3.0)
+            zone = []
+            for i in range(pieces):
+                a0, a1 = (edges[i], edges[i + 1]) if j == 0 else (L[k] - edges[i + 1],
+                                                                    L[k] - edges[i])
+                zone.append(Piece(float(a0), float(a1), float(w_eff[i]), False))
+            ends.append(zone if j == 0 else zone[::-1])
+        ps = ends[0] + [Piece(float(e[k, 0]), float(L[k] - e[k, 1]), t, False)] + ends[1]
+        out.append(ps)
+    return out
+
+
+def add_rib(net: rm.Network, start: int, end: int, pieces, *, material: rm.Material,
+            depth: float, elements: int, magnetization, width_scale: float = 1.0,
+            shear_coefficient: float = 5.0 / 6.0, normal=(0.0, 0.0, 1.0)) -> list:
+    """Add one straight rib from network node ``start`` to ``end`` as the rods of ``pieces``.
+
+    Uniform width (rigid-zone models): one rod with ``rigid_ends`` and ``elements`` flexible
+    elements. Otherwise one rod per piece, the flexible middle with ``elements`` elements, the
+    joint pieces with one each. width_scale multiplies every width (0.5: a symmetry half rib).
+    Returns the list of rods added."""
+    widths = {p.width for p in pieces if not p.rigid}
+    if len(widths) == 1 and sum(not p.rigid for p in pieces) == 1:
+        w = widths.pop() * width_scale
+        sec = rm.RectSection(width=w, depth=depth, shear_coefficient=shear_coefficient)
+        r0 = pieces[0].s1 if pieces[0].rigid else 0.0
+        r1 = (pieces[-1].s1 - pieces[-1].s0) if pieces[-1].rigid else 0.0
+        return [net.add_rod(start, end, section=sec, material=material, elements=int(elements),
+                            normal=normal, magnetization=magnetization, rigid_ends=(r0, r1))]
+    Xa, Xb = net.reference_positions[start], net.reference_positions[end]
+    L = float(np.linalg.norm(Xb - Xa))
+    nodes = [start]
+    for p in pieces[:-1]:
+        nodes.append(net.add_node(Xa + (p.s1 / L) * (Xb - Xa)))
+    nodes.append(end)
+    rods = []
+    longest = int(np.argmax([p.s1 - p.s0 for p in pieces]))
+    for i, p in enumerate(pieces):
+        sec = rm.RectSection(width=p.width * width_scale, depth=depth,
+                             shear_coefficient=shear_coefficient)
+        rods.append(net.add_rod(nodes[i], nodes[i + 1], section=sec,
+                                material=_rigid_material(material) if p.rigid else material,
+                                elements=int(elements) if i == longest else 1, normal=normal,
+                                magnetization=magnetization))
+    return rods
+
+
+def _rigid_material(material: rm.Material) -> rm.Material:
+    f = rm.network.RIGID_ZONE_FACTOR
+    return rm.Material(material.shear_modulus * f, material.bulk_modulus * f)
