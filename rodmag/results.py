@@ -61,6 +61,9 @@ class SolveResult:
         Converged increments, when solved with ``history=True``.
     milestones : list of (load_factor, positions, rotations)
         The states reached at each requested load factor (``load_factors=``, or the final one).
+    warnings : tuple of str
+        Cautions about the returned state that do not stop the solve: strains beyond the
+        model's range (``rodmag.solver.STRAIN_WARNING``).
     """
 
     system: System
@@ -72,6 +75,7 @@ class SolveResult:
     wall_time: float = 0.0
     history: list = field(default_factory=list)
     milestones: list = field(default_factory=list)
+    warnings: tuple = ()
 
     # ---------------------------------------------------------------- status
     @property

@@ -56,13 +56,19 @@ import numpy as np
 from ._linalg import vector_norm as _norm
 from ._memory import BYTES_PER_INCREMENT, check_memory
 from .assembly import scatter_vector
+from .element import element_strains
 from .fields import Field
 from .linsolve import factorize
 from .network import Network
 from .results import SolveResult, StepRecord
 from .system import State, System
 
-__all__ = ["SolverOptions", "solve", "newton"]
+__all__ = ["SolverOptions", "solve", "newton", "stretches", "strain_warnings",
+           "STRAIN_WARNING"]
+
+#: Axial and shear strain magnitude beyond which a result carries a warning: the linear
+#: constitutive law of the rod (E3) is a small-strain law, trusted to about 50 % strain.
+STRAIN_WARNING = 0.5
 
 @dataclass(frozen=True)
 class SolverOptions:
@@ -150,6 +156,50 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     return system.apply(state, dq)
 
 
+def stretches(system: System, state: State) -> np.ndarray:
+    """(n_el,) float: 1 + axial strain = Gamma_1 / Gamma0_1, the current-to-reference length
+    ratio along d1 (Eq. E2 of ``rodmag.element``); <= 0 means the element is inverted."""
+    el = system.elements
+    strains = element_strains(el, state.x, state.R)
+    return strains[:, 0] * el.reference_length / el.reference_relative_translation[:, 0]
+
+
+_REJECTED = "equilibrium rejected"
+
+
+def _inversion(system: System, state: State) -> str:
+    """A message naming the first inverted element (stretch <= 0), or ''."""
+    lam1 = stretches(system, state)
+    bad = np.flatnonzero(~(lam1 > 0.0))
+    if bad.size == 0:
+        return ""
+    e = int(bad[np.argmin(lam1[bad])]) if np.all(np.isfinite(lam1[bad])) else int(bad[0])
+    return (f"{_REJECTED}: {bad.size} element(s) inverted, e.g. element {e} "
+            f"(nodes {system.elements.connectivity[e].tolist()}) with stretch "
+            f"{lam1[e]:.3g} <= 0")
+
+
+def strain_warnings(system: System, state: State) -> tuple[str, ...]:
+    """Warnings (tuple of str) for strains beyond the model's range (``STRAIN_WARNING``)."""
+    el = system.elements
+    strains = element_strains(el, state.x, state.R)
+    L0 = el.reference_length[:, None]
+    d = strains[:, :3] - el.reference_relative_translation / L0
+    axial = np.abs(strains[:, 0] * el.reference_length
+                   / el.reference_relative_translation[:, 0] - 1.0)
+    shear = np.sqrt(d[:, 1] ** 2 + d[:, 2] ** 2)
+    out = []
+    for name, values in (("axial", axial), ("shear", shear)):
+        if values.size and values.max() > STRAIN_WARNING:
+            e = int(np.argmax(values))
+            out.append(
+                f"{name} strain {values[e]:.3g} at element {e} (nodes "
+                f"{el.connectivity[e].tolist()}) is beyond the rod model's range "
+                f"(|{name} strain| <= {STRAIN_WARNING:g}); "
+                f"{int(np.count_nonzero(values > STRAIN_WARNING))} element(s) exceed it")
+    return tuple(out)
+
+
 def _negative_pivots(lu) -> int:
     """Negative pivots of a factorisation that kept the symmetric ordering, else -1."""
     if np.array_equal(lu.perm_r, lu.perm_c):
@@ -179,6 +229,9 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         if not np.isfinite(rn):
             return outcome(state, False, it, "residual is not finite")
         if rn <= options.rtol * fscale + options.atol + system.roundoff_force:
+            inverted = _inversion(system, state)
+            if inverted:
+                return outcome(state, False, it, inverted)
             return outcome(state, True, it, "converged")
         if it == options.max_iterations:
             break
@@ -344,8 +397,9 @@ def solve(
                 if abs(dlam) < abs(nominal):  # grow back after a cut
                     dlam = float(np.sign(nominal)) * min(abs(nominal), 2.0 * abs(dlam))
                 continue
-            if out.first_negative_pivots >= 0 and \
-                    out.max_negative_pivots > out.first_negative_pivots:
+            if (lam > 0.0 and out.first_negative_pivots >= 0
+                    and out.max_negative_pivots > out.first_negative_pivots
+                    and not out.message.startswith(_REJECTED)):
                 limit_hint = True
             if out.timed_out:
                 converged = False
@@ -372,4 +426,5 @@ def solve(
     return SolveResult(
         system=system, state=state, load_factor=lam, converged=converged, message=message,
         steps=records, wall_time=time.perf_counter() - t0, history=kept, milestones=milestones,
+        warnings=strain_warnings(system, state),
     )

@@ -60,7 +60,7 @@ def test_cantilever_in_an_absurd_field_ends():
     with must_return_within(GUARD) as elapsed:
         res = rm.solve(c.network, rm.UniformField([0, 1e10, 0]))
     _assert_stopped(res)
-    assert "min_step" in res.message
+    assert "limit point" not in res.message
     assert elapsed() < 10
 
 

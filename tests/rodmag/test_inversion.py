@@ -1,0 +1,48 @@
+"""No silent inversion: inverted elements are rejected, large strains carry a warning."""
+
+import numpy as np
+import pytest
+
+import rodmag as rm
+from rodmag.solver import STRAIN_WARNING, stretches
+
+from .conftest import LENGTH, MAT
+
+SEC = rm.RectSection(width=1.5e-3, depth=5e-3)  # EA = 6.75 N
+EA = MAT.young_modulus * SEC.area
+
+
+def _pulled(force, elements=10):
+    c = rm.cantilever(LENGTH, SEC, MAT, elements=elements)
+    c.network.add_force(c.tip, [force, 0.0, 0.0])
+    return c
+
+
+def test_element_arrays_give_unit_stretch_at_the_reference():
+    c = _pulled(0.0)
+    S = rm.System(c.network)
+    assert np.allclose(stretches(S, S.initial_state()), 1.0)
+    assert EA == pytest.approx(6.75, rel=1e-3)
+
+
+def test_a_crushing_force_is_not_reported_as_an_inverted_equilibrium():
+    c = _pulled(-1e6)
+    res = rm.solve(c.network)
+    assert not res.converged
+    assert "inverted" in res.message and "stretch" in res.message
+    assert res.load_factor < 1e-3
+    # the state kept is the last converged one, not inverted
+    assert np.all(stretches(res.system, res.state) > 0.0)
+    assert res.position(c.tip)[0] > 0.0
+
+
+def test_large_strain_converges_with_a_warning():
+    res = rm.solve(_pulled(0.8 * EA).network)
+    assert res.converged
+    assert res.warnings and "axial strain 0.8" in res.warnings[0]
+    assert str(STRAIN_WARNING) in res.warnings[0]
+
+
+def test_small_strain_has_no_warning():
+    res = rm.solve(_pulled(0.1 * EA).network)
+    assert res.converged and res.warnings == ()
