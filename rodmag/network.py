@@ -352,10 +352,16 @@ class Network:
         """
         n = self._check_node(node)
         self._not_tied(n)
-        (c,) = self._components((component,)) if component not in ("all",) else (None,)
-        if c is None:
-            raise ValueError("prescribe takes a single component name")
-        v = float(value)
+        if not isinstance(component, str) or component not in DOF_NAMES:
+            raise ValueError(
+                f"prescribe takes a single degree of freedom, got {component!r}; valid names: "
+                f"{', '.join(DOF_NAMES)} (prescribe each component of a group separately)")
+        c = DOF_NAMES.index(component)
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"prescribed value for node {n} {component!r} must be a number, "
+                            f"got {value!r}") from None
         if not math.isfinite(v):
             raise ValueError(
                 f"prescribed value for node {n} {component!r} must be finite, got {value!r}")

@@ -45,6 +45,11 @@ class Material:
     def __post_init__(self):
         object.__setattr__(self, "shear_modulus", _positive("shear_modulus", self.shear_modulus))
         object.__setattr__(self, "bulk_modulus", _positive("bulk_modulus", self.bulk_modulus))
+        if not math.isfinite(self.young_modulus) or self.young_modulus <= 0.0:
+            raise ValueError(
+                f"shear_modulus {self.shear_modulus!r} Pa and bulk_modulus "
+                f"{self.bulk_modulus!r} Pa give a Young's modulus E = 9 mu / (3 + mu / K) "
+                "that overflows (or underflows) a float")
 
     @classmethod
     def from_young_poisson(cls, young_modulus: float, poisson_ratio: float) -> Material:
@@ -57,15 +62,23 @@ class Material:
 
     @property
     def young_modulus(self) -> float:
-        """E = 9 K mu / (3 K + mu), Pa."""
+        """E = 9 K mu / (3 K + mu) = 9 mu / (3 + mu / K), Pa (the second form cannot
+        overflow in the intermediate products)."""
         K, mu = self.bulk_modulus, self.shear_modulus
-        return 9.0 * K * mu / (3.0 * K + mu)
+        num, den = 9.0 * K * mu, 3.0 * K + mu
+        if math.isfinite(num) and math.isfinite(den) and num > 0.0:
+            return num / den  # the usual form (bit-identical for ordinary moduli)
+        return 9.0 * mu / (3.0 + mu / K)
 
     @property
     def poisson_ratio(self) -> float:
-        """nu = (3 K - 2 mu) / (2 (3 K + mu))."""
+        """nu = (3 K - 2 mu) / (2 (3 K + mu)) = (3 - 2 mu / K) / (2 (3 + mu / K))."""
         K, mu = self.bulk_modulus, self.shear_modulus
-        return (3.0 * K - 2.0 * mu) / (2.0 * (3.0 * K + mu))
+        den = 2.0 * (3.0 * K + mu)
+        if math.isfinite(den):
+            return (3.0 * K - 2.0 * mu) / den
+        r = mu / K
+        return (3.0 - 2.0 * r) / (2.0 * (3.0 + r))
 
 
 @dataclass(frozen=True)

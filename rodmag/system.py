@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from ._linalg import vector_norm as _norm
 from .assembly import Pattern, scatter_vector
 from .element import ElementArrays, element_strains, evaluate_elements
-from .fields import Field, UniformField
+from .fields import DipoleField, Field, SumField, UniformField
 from .network import DOF_NAMES, Network
 from .so3 import _exp_so3
 
@@ -41,6 +41,9 @@ __all__ = ["System", "RigidBodyModeError", "State"]
 
 #: Multiple of (machine epsilon x axial stiffness) below which a residual is rounding noise.
 _ROUNDOFF_FACTOR = 1000.0
+#: A dipole closer than this fraction of the median element length to a reference node or
+#: element midpoint is refused (its field is singular there).
+_DIPOLE_CLEARANCE = 1e-9
 #: Networks with fewer elements are evaluated on one thread (thread start-up costs more).
 PARALLEL_MIN_ELEMENTS = 8192
 class RigidBodyModeError(ValueError):
@@ -145,6 +148,7 @@ class System:
             self.position_pattern = (Pattern(self.edofs, pos_map, pos_map), pos_map)
         else:
             self.position_pattern = None
+        self._check_dipoles()
         self._fe = np.empty((conn.shape[0], 12))
         self._ke = np.empty((conn.shape[0], 12, 12))
         self._energy = np.empty((conn.shape[0], 2))
@@ -190,6 +194,33 @@ class System:
         return (K + lam * self.moment_tangent).tocsr()
 
     # ------------------------------------------------------------------ checks
+    def _dipoles(self):
+        parts = self.field.fields if isinstance(self.field, SumField) else (self.field,)
+        return [f for f in parts if isinstance(f, DipoleField)]
+
+    def _check_dipoles(self) -> None:
+        """Refuse a dipole on a node or an element midpoint of the reference network (its
+        field is singular there; the rod would pass through the magnet)."""
+        conn = self.elements.connectivity
+        tol = _DIPOLE_CLEARANCE * self.element_length
+        mid = 0.5 * (self.X0[conn[:, 0]] + self.X0[conn[:, 1]])
+        for dip in self._dipoles():
+            p = dip.position
+            dn = np.sqrt(((self.X0 - p) ** 2).sum(axis=1))
+            n = int(np.argmin(dn))
+            if dn[n] <= tol:
+                raise ValueError(
+                    f"DipoleField at {p.tolist()} m lies on node {n} at "
+                    f"{self.X0[n].tolist()} m; the dipole field is singular there: move the "
+                    "magnet off the rods")
+            dm = np.sqrt(((mid - p) ** 2).sum(axis=1))
+            e = int(np.argmin(dm))
+            if dm[e] <= tol:
+                raise ValueError(
+                    f"DipoleField at {p.tolist()} m lies on the midpoint of element {e} "
+                    f"(nodes {conn[e].tolist()}), where the field is evaluated; the dipole "
+                    "field is singular there: move the magnet off the rods")
+
     def _check_rigid_body_modes(self, fixed: np.ndarray, master: np.ndarray,
                                 tied: np.ndarray) -> None:
         conn = self.elements.connectivity
@@ -279,6 +310,14 @@ class System:
             return self._uniform_field
         conn = self.elements.connectivity
         xm = 0.5 * (state.x[conn[:, 0]] + state.x[conn[:, 1]])
+        for dip in self._dipoles():
+            d2 = ((xm - dip.position) ** 2).sum(axis=1)
+            if np.any(d2 == 0.0):
+                e = int(np.flatnonzero(d2 == 0.0)[0])
+                raise ValueError(
+                    f"the midpoint of element {e} (nodes {conn[e].tolist()}) reached the "
+                    f"DipoleField position {dip.position.tolist()} m, where the field is "
+                    "singular")
         return self.field.evaluate(xm)
 
     def element_terms(self, state: State, lam: float):
