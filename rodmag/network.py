@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._memory import BYTES_PER_ELEMENT, check_memory
 from .element import ElementArrays, _element_strains
 from .sections import Material, Section, stiffness_from
 from .so3 import exp_so3_many
@@ -180,7 +181,8 @@ class Network:
         ----------
         section, material : Section, Material
         elements : int >= 1
-            Number of two-node elements along the rod.
+            Number of two-node elements along the rod. A network whose size would need more
+            than half the machine's memory (``rodmag._memory``) is refused up front.
         normal : (3,) or (elements + 1, 3)
             Direction of d3 in the reference state (orthogonalised against the tangent);
             one vector for a straight rod, or one per node along ``path``.
@@ -211,6 +213,9 @@ class Network:
                 or elements < 1):
             raise ValueError(f"elements must be an integer >= 1, got {elements!r}")
         n_el = int(elements)
+        total = self.n_elements + n_el + 2  # (+ up to two rigid end zones)
+        check_memory(total * BYTES_PER_ELEMENT,
+                     f"a network of {total} elements ({n_el} in this rod)")
         if magnetization_frame not in ("global", "material"):
             raise ValueError(
                 f"magnetization_frame must be 'global' or 'material', got {magnetization_frame!r}"
