@@ -142,6 +142,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "rtol": Key(_N, 1e-9, doc="Newton relative tolerance"),
         "max_iterations": Key(_I, 30, doc="Newton iterations per increment", minimum=1),
         "max_step_cuts": Key(_I, 10, doc="halvings of a failed increment", minimum=0),
+        "max_increments": Key(_I, 10000, doc="increments attempted in all", minimum=1),
+        "min_step": Key(_N, 1e-4, doc="smallest increment relative to the nominal one"),
+        "max_wall_time": Key(_N, None, "s", doc="stop after this long", optional=True),
     },
     "output": {
         "png": Key(_B, True, doc="write lattice.png (and curve.png)"),
@@ -244,7 +247,9 @@ class CaseSpec:
         s = self.config["solver"]
         try:
             return rm.SolverOptions(rtol=s["rtol"], max_iterations=s["max_iterations"],
-                                    max_step_cuts=s["max_step_cuts"])
+                                    max_step_cuts=s["max_step_cuts"],
+                                    max_increments=s["max_increments"], min_step=s["min_step"],
+                                    max_wall_time=s["max_wall_time"])
         except (TypeError, ValueError) as exc:
             raise ValueError(f"[solver]: {exc}") from None
 
