@@ -451,12 +451,12 @@ def plot_validity_map(study: dict, path, models=("plain", "rigid_overlap", None)
     styles = {"plain": ":", "rigid_overlap": "--"}
     for ax, name in zip(axes[0], names):
         rows = [r for r in study["rows"] if r.case == name]
-        for q in dict.fromkeys(r.quantity for r in rows):
+        for i, q in enumerate(dict.fromkeys(r.quantity for r in rows)):
             rq = sorted((r for r in rows if r.quantity == q), key=lambda r: r.t_over_l)
             x = [r.t_over_l for r in rq]
-            for m in models:
+            for m in models:  # colour: quantity; line style: model (solid: the default)
                 ax.plot(x, [100 * abs(r.error[m]) for r in rq], styles.get(m, "-"),
-                        marker="o", ms=3, label=f"{q} {m}")
+                        color=f"C{i}", marker="o", ms=3, label=f"{q} {m}")
         ax.axhline(2.0, color="0.6", lw=0.8)
         ax.axhline(5.0, color="0.6", lw=0.8)
         ax.axvspan(0.0, 0.1, color="g", alpha=0.06)

@@ -106,8 +106,13 @@ def _node_map(X_from, X_to, shift):
 
 def _full_network(cell, nx, ny, ne, x_split):
     """Planar network of the nx x ny array whose ribs crossing x = x_split are split there into
-    two rods of ne elements each (so that its halves are discretised like half-arrays)."""
+    two rods of ne elements each (so that its halves are discretised like half-arrays), with
+    the default joint model's rigid end zones (as lattices.build_network puts them)."""
+    from lattices import joints as lj
+
+    assert lj.DEFAULT_JOINT_MODEL in lj.RIGID_MODELS
     geo = lt.tile(cell, nx, ny)
+    z = lj.rigid_zone_lengths(geo, lj.DEFAULT_JOINT_MODEL)
     M = lt.evaluate_magnetization(geo, lt.paper_pattern())
     sec = rm.RectSection(width=cell.t, depth=cell.depth, shear_coefficient=5.0 / 6.0)
     mat = planar.paper_material()
@@ -119,10 +124,10 @@ def _full_network(cell, nx, ny, ne, x_split):
         if min(pa[0], pb[0]) < x_split - 1e-12 < x_split + 1e-12 < max(pa[0], pb[0]):
             assert pa[1] == pb[1]  # a horizontal rib
             m = net.add_node([x_split, pa[1], 0.0])
-            net.add_rod(ids[a], m, **kw)
-            net.add_rod(m, ids[b], **kw)
+            net.add_rod(ids[a], m, rigid_ends=(z[k, 0], 0.0), **kw)
+            net.add_rod(m, ids[b], rigid_ends=(0.0, z[k, 1]), **kw)
         else:
-            net.add_rod(ids[a], ids[b], **kw)
+            net.add_rod(ids[a], ids[b], rigid_ends=(z[k, 0], z[k, 1]), **kw)
     for i in range(net.n_nodes):
         net.fix(i, "z", "rx", "ry")
     for i in geo.boundary["bottom"]:
@@ -189,10 +194,15 @@ def test_calibration_reproduces_target_where_a_root_exists():
 
 
 def test_calibration_says_so_when_no_width_reproduces_the_paper():
-    c = planar.calibrate_width(elements_per_strut=2, n_scan=3, predict_sweep=False)
+    # With the default joint model (lattices.joints) the paper's 3.95 mm is reproduced at a
+    # stocky t ~ 1.63 mm (t/l ~ 0.41); the plain network (the old default) reached it with no
+    # admissible width. A target stiffer than every admissible width exercises the "not found"
+    # branch.
+    target = 0.1e-3
+    c = planar.calibrate_width(target, elements_per_strut=2, n_scan=3, predict_sweep=False)
     assert not c.found and math.isnan(c.t)
     assert "no admissible strut width" in c.message
-    assert np.all(c.scan.right_mean_ux > planar.PAPER.s4_right_ux)
+    assert np.all(c.scan.right_mean_ux > target)
     assert c.prediction is not None  # the closest admissible width is still reported
     assert c.prediction_t == pytest.approx(c.scan.t_values[-1])
 
