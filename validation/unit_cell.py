@@ -51,7 +51,7 @@ import numpy as np
 import lattices as lt
 import rodmag as rm
 
-from .convergence import richardson
+from .convergence import Richardson, richardson
 from .fem import (
     Dirichlet,
     FEMProblem,
@@ -307,7 +307,9 @@ def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = No
     """Continuum comparison (same outputs as :func:`rod_unit_cell`).
 
     Returns a dict with points, right_ux (k,) m, top_uy (k,) m, poisson (k,) (S1), wall_time s
-    (meshing and solves), converged, message, n_dofs, element_size m, n_elements, mesh.
+    (meshing and solves), converged, point_converged (k,) bool, message, n_dofs, element_size m,
+    n_elements, mesh.  A point whose solve stopped early holds the last converged state's
+    measures (so its values are not those of the requested load: check point_converged).
     """
     geo = unit_cell_geometry(params)
     h = params.h if element_size is None else float(element_size)
@@ -327,7 +329,7 @@ def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = No
     wg = np.array([5.0, 8.0, 5.0]) / 18.0
     probes = np.array([[x, y, z] for x, y in verts for z in zg])
     probe_w = np.tile(wg, len(verts)) / len(verts)
-    rows, ok, msg, n_dofs = [], True, "converged", 0
+    rows, ok, msg, n_dofs, point_ok = [], True, "converged", 0, []
     if params.kind == "mechanical":
         points = np.asarray(params.strains, float)
         top = on(1, H)
@@ -336,6 +338,7 @@ def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = No
             steps = max(1, int(math.ceil(params.fem_steps * eps / params.strain)))
             res = problem.solve(SolverOptions(n_steps=steps))
             ok &= res.converged
+            point_ok.append(res.converged)
             if not res.converged:
                 msg = f"strain {eps:.3g}: {res.message}"
             rows.append(_fem_measures(mesh, res.displacement, right, probes, probe_w))
@@ -347,12 +350,14 @@ def fem_unit_cell(params: UnitCellParameters, *, element_size: float | None = No
         problem = FEMProblem(mesh, mat, base, M, (0.0, params.field, 0.0))
         res = problem.solve(SolverOptions(n_steps=params.fem_steps))
         ok, msg = res.converged, res.message
+        point_ok.append(res.converged)
         rows.append(_fem_measures(mesh, res.displacement, right, probes, probe_w))
         n_dofs = problem.n_dofs
     wall = time.perf_counter() - t0
     rows = np.array(rows)
     out = {"points": points, "right_ux": rows[:, 0], "top_uy": rows[:, 1], "wall_time": wall,
-           "converged": bool(ok), "message": msg, "n_dofs": n_dofs, "element_size": h,
+           "converged": bool(ok), "point_converged": np.array(point_ok, dtype=bool),
+           "message": msg, "n_dofs": n_dofs, "element_size": h,
            "n_elements": mesh.n_elements, "mesh": mesh}
     if params.kind == "mechanical":
         out["poisson"] = -(rows[:, 0] / W) / points
@@ -474,7 +479,9 @@ class ContinuumReference:
     values : (k, n_quantities) float, the quantity on each mesh
     n_dofs, n_elements : (k,) int
     wall_times : (k,) float, s, meshing and solving each mesh
-    richardson : tuple of validation.convergence.Richardson, one per quantity
+    richardson : tuple of validation.convergence.Richardson, one per quantity, on the meshes
+        whose solve reached that quantity's load (fewer than three: not extrapolated,
+        extrapolated NaN, error estimate inf)
     converged : bool, every solve reached its full load
     message : str
     """
@@ -571,14 +578,17 @@ def continuum_reference(params: UnitCellParameters, *, base_size: float | None =
     else:
         quantities = ("right_ux", "top_uy")
     sizes, rows, dofs, nel, times, ok, msg = [], [], [], [], [], True, "converged"
+    good = []
     for i in range(int(levels)):
         h = h0 / 2**i
         out = fem_unit_cell(params, element_size=h, refinements=i if nested else 0)
         sizes.append(h)
         if params.kind == "mechanical":
             rows.append(np.asarray(out["poisson"], float))
+            good.append(np.asarray(out["point_converged"], bool))
         else:
             rows.append(np.array([out["right_ux"][0], out["top_uy"][0]]))
+            good.append(np.repeat(out["point_converged"], 2))
         dofs.append(out["n_dofs"])
         nel.append(out["n_elements"])
         times.append(out["wall_time"])
@@ -586,6 +596,16 @@ def continuum_reference(params: UnitCellParameters, *, base_size: float | None =
             ok, msg = False, f"h = {h:.4g} m: {out['message']}"
     values = np.array(rows)
     sizes = np.array(sizes)
-    rich = tuple(richardson(sizes, values[:, j]) for j in range(values.shape[1]))
+    good = np.array(good)
+    rich = []
+    for j in range(values.shape[1]):
+        if good[:, j].sum() >= 3:
+            rich.append(richardson(sizes[good[:, j]], values[good[:, j], j]))
+        else:  # not enough converged meshes: no extrapolation, an infinite error estimate
+            rich.append(Richardson(sizes, values[:, j], math.nan, math.nan, math.inf, math.inf,
+                                   math.nan, math.nan, math.nan, False,
+                                   f"not extrapolated: only {int(good[:, j].sum())} of "
+                                   f"{len(sizes)} meshes converged at this load"))
+    rich = tuple(rich)
     return ContinuumReference(params, quantities, sizes, values, np.array(dofs), np.array(nel),
                               np.array(times), rich, ok, msg)

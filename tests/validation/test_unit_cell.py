@@ -104,12 +104,14 @@ def test_other_cell_families_through_params():
 def test_continuum_reference_extrapolates_the_mesh_sequence(monkeypatch):
     """The wiring, with a manufactured v(h) = v0 + C h^p per quantity in place of the FEM."""
     calls = []
+    fail_last = False
 
     def fake(params, *, element_size, refinements):
         calls.append((element_size, refinements))
         h = element_size / params.t
         return {"poisson": np.array([-1.5 + 0.2 * h**2, -1.0 - 0.1 * h**1.5]), "n_dofs": 10,
-                "n_elements": 1, "wall_time": 0.0, "converged": True, "message": "converged"}
+                "n_elements": 1, "wall_time": 0.0, "converged": True, "message": "converged",
+                "point_converged": np.array([True, refinements != 3 or not fail_last])}
 
     monkeypatch.setattr(uc, "fem_unit_cell", fake)
     p = uc.UnitCellParameters(kind="mechanical", t=0.5e-3)
@@ -127,6 +129,13 @@ def test_continuum_reference_extrapolates_the_mesh_sequence(monkeypatch):
     assert "extrapolated" in ref.table()
     with pytest.raises(KeyError, match="right_ux"):
         ref.value("right_ux")
+    # a mesh whose large-strain solve stopped early is left out of that quantity's extrapolation
+    fail_last = True
+    ref = uc.continuum_reference(p, levels=4)
+    assert ref.rate("poisson@0.2") == pytest.approx(1.5, rel=1e-8)
+    assert ref.richardson[1].sizes.size == 3 and ref.richardson[0].sizes.size == 4
+    ref = uc.continuum_reference(p, levels=3)
+    assert ref.richardson[1].sizes.size == 3  # refinements 0..2 all converged
 
 
 @pytest.mark.slow
