@@ -28,6 +28,7 @@ from .cells import (
     paper_mechanical_cell,
 )
 from .cylinder import CylinderGeometry, cylinder, wrap
+from .joints import DEFAULT_JOINT_MODEL, JOINT_MODELS
 from .magnetization import (
     PAPER_M_INCLINED_DOWN,
     PAPER_M_INCLINED_UP,
@@ -59,7 +60,9 @@ __all__ = [
     "CylinderGeometry", "cylinder", "wrap",
     # networks and rod problems
     "build_network", "build_cylinder_network", "rigid_end_lengths",
+    "DEFAULT_JOINT_MODEL", "JOINT_MODELS",
     "LatticeProblem", "planar_problem", "cylinder_problem", "periodic_problem", "ROLLER_VARIANTS",
+    "DEFAULT_JOINT_MODEL", "JOINT_MODELS",
     # measures
     "EdgeMeasures", "edge_measures", "CylinderMeasures", "cylinder_measures",
     # solids

@@ -93,9 +93,10 @@ class Homogenized:
 
 
 def _solve_case(cell, material, H, elements_per_strut, rigid_end_length, field=None,
-                magnetization=None, model="continuum", steps=1):
+                magnetization=None, model="continuum", steps=1, joint_model=None):
     net, pc = periodic_problem(cell, material, H, elements_per_strut=elements_per_strut,
-                               magnetization=magnetization, rigid_end_length=rigid_end_length)
+                               magnetization=magnetization, rigid_end_length=rigid_end_length,
+                               joint_model=joint_model)
     res = rm.solve(net, field, steps=steps, magnetic_model=model)
     return res, pc
 
@@ -109,8 +110,11 @@ _CASES = {
 
 
 def homogenize(cell, material, *, strain: float = 1e-5, elements_per_strut: int = 8,
-               rigid_end_length=0.0) -> Homogenized:
-    """Small-strain homogenised stiffness of a cell (energy method, stress-average check)."""
+               rigid_end_length=None, joint_model: str | None = None) -> Homogenized:
+    """Small-strain homogenised stiffness of a cell (energy method, stress-average check).
+
+    ``joint_model`` (None: :data:`lattices.joints.DEFAULT_JOINT_MODEL`) and
+    ``rigid_end_length`` as in :func:`lattices.build_network`."""
     e = float(strain)
     if not np.isfinite(e) or e <= 0 or e > 0.05:
         raise ValueError(f"strain must be a small positive number (<= 0.05), got {strain!r}")
@@ -119,7 +123,8 @@ def homogenize(cell, material, *, strain: float = 1e-5, elements_per_strut: int 
     ok = True
     V = None
     for name, D in _CASES.items():
-        res, pc = _solve_case(cell, material, e * D, elements_per_strut, rigid_end_length)
+        res, pc = _solve_case(cell, material, e * D, elements_per_strut, rigid_end_length,
+                              joint_model=joint_model)
         ok &= res.converged
         U[name] = res.energies()["elastic"] / pc.volume
         S[name] = average_stress(res, pc) / e
@@ -137,11 +142,11 @@ def homogenize(cell, material, *, strain: float = 1e-5, elements_per_strut: int 
     Cs[:2, 2] = 0.5 * np.array([S["12"][0, 0], S["12"][1, 1]])
     return Homogenized(C, Cs, e, V, bool(ok),
                        dict(elements_per_strut=elements_per_strut,
-                            rigid_end_length=rigid_end_length))
+                            rigid_end_length=rigid_end_length, joint_model=joint_model))
 
 
 def tangent_stiffness(cell, material, H0, *, delta: float = 1e-5, elements_per_strut: int = 8,
-                      steps: int = 4) -> np.ndarray:
+                      steps: int = 4, joint_model: str | None = None) -> np.ndarray:
     """Tangent stiffness (3, 3) Pa at a finite macroscopic displacement gradient H0 (2, 2).
 
     Central differences of the average (nominal) stress for perturbations of e11, e22 and the
@@ -153,7 +158,7 @@ def tangent_stiffness(cell, material, H0, *, delta: float = 1e-5, elements_per_s
         s = []
         for sign in (1.0, -1.0):
             res, pc = _solve_case(cell, material, H0 + sign * delta * D, elements_per_strut,
-                                  0.0, steps=steps)
+                                  None, steps=steps, joint_model=joint_model)
             if not res.converged:
                 raise RuntimeError(f"periodic cell did not converge at H = {H0 + sign * delta * D}")
             s.append(average_stress(res, pc))
@@ -166,20 +171,21 @@ def tangent_stiffness(cell, material, H0, *, delta: float = 1e-5, elements_per_s
 
 def free_magnetic_strain(cell, material, field, magnetization, *, elements_per_strut: int = 8,
                          model: str = "continuum", tol: float = 1e-8, max_iterations: int = 20,
-                         steps: int = 2):
+                         steps: int = 2, joint_model: str | None = None):
     """Macroscopic strain (2, 2) of a free periodic cell under a field (zero average stress).
 
     Solved for the symmetric macroscopic strain by quasi-Newton iterations with the
     homogenised stiffness as the Jacobian. Returns (H, average stress, iterations).
     """
-    hom = homogenize(cell, material, elements_per_strut=elements_per_strut)
+    hom = homogenize(cell, material, elements_per_strut=elements_per_strut,
+                     joint_model=joint_model)
     Cinv = np.linalg.inv(hom.C)
     H = np.zeros((2, 2))
     fld = field if isinstance(field, rm.Field) else rm.UniformField(field)
     scale = None
     for it in range(1, max_iterations + 1):
-        res, pc = _solve_case(cell, material, H, elements_per_strut, 0.0, fld,
-                              magnetization, model, steps)
+        res, pc = _solve_case(cell, material, H, elements_per_strut, None, fld,
+                              magnetization, model, steps, joint_model)
         if not res.converged:
             raise RuntimeError(f"free cell did not converge at H = {H.tolist()}: {res.message}")
         sig = average_stress(res, pc)

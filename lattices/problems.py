@@ -100,7 +100,8 @@ def planar_problem(
     rollers=("left", "bottom"),
     roller: str = "symmetry",
     top_strain=None,
-    rigid_end_length=0.0,
+    rigid_end_length=None,
+    joint_model: str | None = None,
     network: rm.Network | None = None,
 ) -> LatticeProblem:
     """A planar lattice on rollers, in its plane.
@@ -118,8 +119,11 @@ def planar_problem(
     top_strain : float or None
         The top nodes' ``u_y`` prescribed as ``top_strain * height`` (scaled by the load factor);
         with ``roller="symmetry"`` they also keep ``rz = 0`` (a flat platen).
-    rigid_end_length : float (m) or ``"joint"``
-        Rigid end zones at joints (:func:`lattices.rigid_end_lengths`).
+    rigid_end_length : float (m), ``"joint"`` or None
+        Rigid end zones at joints (:func:`lattices.rigid_end_lengths`); overrides the joint model.
+    joint_model : str or None
+        How the joints are modelled (:data:`lattices.joints.JOINT_MODELS`); None: the default
+        :data:`lattices.joints.DEFAULT_JOINT_MODEL`; ``"plain"``: rigid nodes only.
     network : rodmag.Network, optional
         An empty network to build into (e.g. ``rm.Network(residual_bending_flexibility=False)``).
     """
@@ -136,7 +140,7 @@ def planar_problem(
         raise ValueError(f"network must be empty, it has {network.n_nodes} nodes")
     net, sets = build_network(geometry, material, elements_per_strut=elements_per_strut,
                               magnetization=magnetization, rigid_end_length=rigid_end_length,
-                              network=network)
+                              joint_model=joint_model, network=network)
     supports.constrain_in_plane(net)
     for side in rollers:
         supports.roller(net, sets[side], supports.ROLLER_SIDES[side], roller)
@@ -144,7 +148,8 @@ def planar_problem(
         supports.platen(net, sets["top"], "y", top_strain * geometry.height,
                         fix_rotation="rz" if roller == "symmetry" else None)
     params = dict(kind="planar", elements_per_strut=elements_per_strut, rollers=rollers,
-                  roller=roller, top_strain=top_strain, rigid_end_length=rigid_end_length)
+                  roller=roller, top_strain=top_strain, rigid_end_length=rigid_end_length,
+                  joint_model=joint_model)
     return LatticeProblem(net, as_field(field), geometry, MappingProxyType(sets),
                           MappingProxyType(params))
 
@@ -157,6 +162,7 @@ def cylinder_problem(
     magnetization=None,
     field=None,
     axial_strain=None,
+    joint_model: str | None = None,
 ) -> LatticeProblem:
     """A wrapped lattice with its bottom ring clamped.
 
@@ -170,16 +176,19 @@ def cylinder_problem(
     axial_strain : float or None
         The top ring's ``u_z`` prescribed as ``axial_strain * length`` (scaled by the load
         factor); its other DOFs stay free.
+    joint_model : str or None
+        As in :func:`planar_problem`.
     """
     if not isinstance(geometry, CylinderGeometry):
         raise TypeError(f"geometry must be a CylinderGeometry, got {type(geometry).__name__}")
     axial_strain = _strain("axial_strain", axial_strain)
-    net, sets = build_cylinder_network(geometry, material, elements_per_strut, magnetization)
+    net, sets = build_cylinder_network(geometry, material, elements_per_strut, magnetization,
+                                       joint_model=joint_model)
     supports.clamp(net, sets["bottom_ring"])
     if axial_strain is not None:
         supports.platen(net, sets["top_ring"], "z", axial_strain * geometry.length)
     params = dict(kind="cylinder", elements_per_strut=elements_per_strut,
-                  axial_strain=axial_strain)
+                  axial_strain=axial_strain, joint_model=joint_model)
     return LatticeProblem(net, as_field(field), geometry, MappingProxyType(sets),
                           MappingProxyType(params))
 
@@ -196,13 +205,13 @@ class PeriodicCell:
 
 
 def periodic_problem(cell, material, H=None, *, elements_per_strut: int = 8,
-                     magnetization=None, rigid_end_length=0.0):
+                     magnetization=None, rigid_end_length=None, joint_model: str | None = None):
     """``(network, PeriodicCell)``: the unit cell tied in periodic pairs for the macroscopic
     displacement gradient ``H`` (2, 2): ``u_s = u_m + H (X_s - X_m)``, equal rotations; one
     master node pinned against translation; every untied node kept in the plane."""
     geo = tile(cell, 1, 1, placement="inclined_midlength")
     net, sets = build_network(geo, material, elements_per_strut, magnetization,
-                              rigid_end_length)
+                              rigid_end_length, joint_model=joint_model)
     X = net.reference_positions
     tol = cell.tolerance
     pairs = []

@@ -25,7 +25,8 @@ The paper cells admit t < 0.5 l (the bow-tie waist h - 2 l cos(alpha) = l closes
 so their stockiest point is t/l = 0.45; the others reach 0.5.
 
 Continuum values are cached as JSON (one entry per case, t/l and element size) under
-``cache_dir`` (default ``$RODMAG_JOINTS_CACHE`` or /work/scratch/joints), so a rerun or the
+``cache_dir`` (default ``$RODMAG_JOINTS_CACHE`` or the package's ``validation/data``, which
+ships the values behind the README's tables), so a rerun or the
 report only recomputes what is missing.
 """
 
@@ -181,10 +182,17 @@ def _measure(c: JointCase, out: dict, values: dict, point=None):
 
 
 # ---------------------------------------------------------------------------- continuum
+#: The continuum values shipped with the package (computed by this module; inputs in the keys).
+SHIPPED_CACHE = Path(__file__).resolve().parent / "data"
+
+
 def _cache_dir(cache_dir=None) -> Path:
-    d = Path(cache_dir or os.environ.get("RODMAG_JOINTS_CACHE", "/work/scratch/joints"))
+    d = Path(cache_dir or os.environ.get("RODMAG_JOINTS_CACHE", SHIPPED_CACHE))
     d.mkdir(parents=True, exist_ok=True)
     return d
+
+
+CACHE_FILE = "joints_continuum.json"
 
 
 def _key(c: JointCase, t_over_l: float, fraction: float) -> str:
@@ -204,9 +212,9 @@ def continuum_values(case, t_over_l: float, fraction: float, *, cache_dir=None,
                      compute: bool = True) -> dict | None:
     """The continuum's measured values of ``case`` at t/l on the mesh h = t / fraction:
     ``{"values": {quantity: value}, "wall_time": s, "n_dofs", "n_elements", "converged"}``,
-    cached in ``cache_dir/continuum.json``. compute=False: None when not cached."""
+    cached in ``cache_dir/joints_continuum.json``. compute=False: None when not cached."""
     c = _case(case)
-    path = _cache_dir(cache_dir) / "continuum.json"
+    path = _cache_dir(cache_dir) / CACHE_FILE
     key = _key(c, t_over_l, fraction)
     hit = _load(path).get(key)
     if hit is not None and not set(c.quantities) <= set(hit["values"]):

@@ -107,7 +107,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "placement": Key(_S, "default", choices=tuple(lt.PLACEMENTS),
                          doc="box placement in the tiling"),
         "elements_per_strut": Key(_I, 8, doc="elements per rib", minimum=1),
-        "rigid_end_length": Key("number_or_joint", 0.0, "m", doc="rigid end zones or 'joint'"),
+        "rigid_end_length": Key("number_or_joint", 0.0, "m",
+                                doc="rigid end zones or 'joint' (0: from joint_model)"),
+        "joint_model": Key(_S, lt.DEFAULT_JOINT_MODEL, choices=lt.JOINT_MODELS,
+                           doc="how joints are modelled ('plain': rigid nodes only)"),
         "wrap": Key(_B, False, doc="wrap onto a cylinder (nx cells around, ny along, axis z)"),
     },
     "material": {
@@ -350,7 +353,8 @@ def run_case(path_or_dict, out_dir, *, force: bool = False,
     prob = lt.planar_problem(
         geo, spec.material(), elements_per_strut=lat["elements_per_strut"],
         magnetization=spec.magnetization(), roller=bnd["roller"], rollers=bnd["sides"],
-        rigid_end_length=lat["rigid_end_length"], field=load["B"] if by_field else None,
+        rigid_end_length=lat["rigid_end_length"], joint_model=lat["joint_model"],
+        field=load["B"] if by_field else None,
         top_strain=None if by_field else load["strain"])
     net, sets, field = prob.network, prob.node_sets, prob.field
     steps = load["steps"]
@@ -435,6 +439,7 @@ def _run_cylinder_case(spec, out: Path) -> dict:
     by_field = load["type"] == "field"
     prob = lt.cylinder_problem(geom, spec.material(), elements_per_strut=lat["elements_per_strut"],
                                magnetization=spec.magnetization(),
+                               joint_model=lat["joint_model"],
                                field=load["B"] if by_field else None,
                                axial_strain=None if by_field else load["strain"])
     net, field = prob.network, prob.field

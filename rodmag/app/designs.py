@@ -28,7 +28,9 @@ Parameters (defaults in :data:`DEFAULTS`)
     ``steps``                   load increments (cut automatically on failure)
     ``roller``                  planar rollers ``"symmetry"`` or ``"plain"``
                                 (:mod:`lattices.supports`)
-    ``rigid_end_length``        rigid end zones, m or ``"joint"`` (planar only)
+    ``rigid_end_length``        rigid end zones, m or ``"joint"`` (planar only; 0: joint_model)
+    ``joint_model``             joints: ``"rigid_centreline"`` (default) or another of
+                                :data:`lattices.joints.JOINT_MODELS` (``"plain"``: rigid nodes)
     ``shear_modulus``,          material, Pa (the paper's: 3e5 and 3e8)
     ``bulk_modulus``
     ==========================  =============================================================
@@ -124,7 +126,10 @@ PARAMETERS = MappingProxyType({
                               integral_floats=True),
     "steps": Key("int", 1, doc="load increments", minimum=1, integral_floats=True),
     "roller": Key("str", "symmetry", choices=ROLLERS, doc="planar roller variant"),
-    "rigid_end_length": Key("number_or_joint", 0.0, "m", doc="rigid end zones (planar)"),
+    "rigid_end_length": Key("number_or_joint", 0.0, "m",
+                            doc="rigid end zones (planar; 0: from joint_model)"),
+    "joint_model": Key("str", lt.DEFAULT_JOINT_MODEL, choices=lt.JOINT_MODELS,
+                       doc="how joints are modelled ('plain': rigid nodes only)"),
     "shear_modulus": Key("positive", PAPER.shear_modulus, "Pa", doc="mu"),
     "bulk_modulus": Key("positive", PAPER.bulk_modulus, "Pa", doc="K"),
 })
@@ -157,7 +162,8 @@ def _parameters(params) -> dict:
     p = check_table(params, PARAMETERS, "")
     q = {k: p[k] for k in ("family", "l", "alpha_deg", "depth", "nx", "ny", "elements_per_strut",
                            "steps", "wrap", "magnetization", "magnetization_magnitude",
-                           "strain", "model", "roller", "shear_modulus", "bulk_modulus")}
+                           "strain", "model", "roller", "shear_modulus", "bulk_modulus",
+                           "joint_model")}
     q["h"] = p["h_over_l"] * q["l"] if p["h_over_l"] is not None else p["h"]
     q["t"] = p["t_over_l"] * q["l"] if p["t_over_l"] is not None else p["t"]
     field = p["field"]
@@ -201,11 +207,13 @@ def build_design(params: dict):
         prob = lt.cylinder_problem(lt.wrap(geo), material,
                                    elements_per_strut=q["elements_per_strut"],
                                    magnetization=pattern, axial_strain=q["strain"],
+                                   joint_model=q["joint_model"],
                                    field=(0.0, 0.0, B) if B != 0.0 else None)
     else:
         prob = lt.planar_problem(geo, material, elements_per_strut=q["elements_per_strut"],
                                  magnetization=pattern, roller=q["roller"],
                                  top_strain=q["strain"], rigid_end_length=q["rigid_end_length"],
+                                 joint_model=q["joint_model"],
                                  field=(0.0, B, 0.0) if B != 0.0 else None)
     return {"problem": prob, "network": prob.network, "field": prob.field,
             "geometry": prob.geometry, "node_sets": prob.node_sets, "parameters": q}

@@ -48,7 +48,7 @@ def test_study_from_cache_tables_and_map(tmp_path):
                                                 "Fy@0.02": 4e-3 * (1 + 1e3 * h * h)},
                                      "wall_time": 1.0, "n_dofs": 10, "n_elements": 1,
                                      "converged": True, "element_size": h}
-    (tmp_path / "continuum.json").write_text(json.dumps(data))
+    (tmp_path / "joints_continuum.json").write_text(json.dumps(data))
     st = vj.joint_study(["HEX"], quick=True, cache_dir=tmp_path, compute=False)
     assert st["missing"] == [] and len(st["rows"]) == 2
     row = st["rows"][0]
