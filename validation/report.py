@@ -27,8 +27,10 @@ from pathlib import Path
 import numpy as np
 from markdown_it import MarkdownIt
 
+import lattices
+
 from . import cylinder as cy
-from . import discretisation, s7
+from . import discretisation, joints, s7
 from . import planar as pl
 from . import unit_cell as uc
 from .paper import PAPER, PAPER_S3, PAPER_S6
@@ -158,6 +160,31 @@ def _discretisation_section(rep: _Report, quick: bool):
                                 "met" if abs(at8) <= 0.005 else "missed"))
     rep.add(*_table(["quantity", "elements per strut", "plain element", "corrected element"],
                     rows))
+
+
+# ---------------------------------------------------------------------------- joints
+def _joints_section(rep: _Report, quick: bool):
+    rep.add("## Joint models and the validity map", "",
+            "Rod networks with each joint model against the converged body-fitted continuum "
+            "on the S1 and S4 cells, the re-entrant cell at alpha = 70 deg and the hexagonal "
+            "cell, t/l from 0.05 to 0.5 (`validation.joints`; continuum values from the shipped "
+            "cache `validation/data/joints_continuum.json`, computed where missing in a full "
+            "run). The validity map shows, for each cell, where a sweep over t/l can be "
+            "trusted.", "")
+    out = joints.joints_report(rep.out, quick=False, compute=not quick)  # quick: the cache
+    rep.add(out["markdown"], "")
+    if out["figure"] is not None:
+        rep.add(f"![validity map]({Path(out['figure']).name})", "",
+                "*Rod error against t/l, plain network and joint model side by side.*", "")
+    default = out["map"].get(lattices.DEFAULT_JOINT_MODEL, {})
+    for key, label in (("t/l<=0.1", "2 % for t/l <= 0.1"), ("t/l<=0.25", "5 % for t/l <= 0.25")):
+        r = default.get(key)
+        if r is None or not math.isfinite(r["max_error"]):
+            continue
+        rep.targets.append((f"rod ({lattices.DEFAULT_JOINT_MODEL} joints) vs converged continuum "
+                            f"within {label} (S1, S4, alpha 70, hexagonal)",
+                            f"{100 * r['max_error']:.2f} %", f"{100 * r['tolerance']:g} %",
+                            "met" if r["met"] else "missed"))
 
 
 # ---------------------------------------------------------------------------- S7
@@ -679,6 +706,7 @@ def run_validation(out_dir, quick: bool = False) -> ValidationReport:
     body.section("Mesh convergence", _convergence_section, quick)
     body.section("Unit cell", _unit_cell_section, quick)
     body.section("Discretisation", _discretisation_section, quick)
+    body.section("Joint models", _joints_section, quick)
     body.section("Paper's studies", _paper_section, quick)
     targets_block = _targets(body)
     _discussion(body)
