@@ -80,4 +80,6 @@ class Pattern:
         """CSR matrix of the block from element matrices ke (n_el, n_loc, n_loc)."""
         data = np.zeros(self.nnz)
         _scatter_matrix(self.entry, ke, data)
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+        K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+        K._rodmag_pattern = self  # rodmag.linsolve keeps the symbolic factorisation here
+        return K

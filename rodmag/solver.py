@@ -58,7 +58,7 @@ from ._memory import BYTES_PER_INCREMENT, check_memory
 from .assembly import scatter_vector
 from .element import element_strains
 from .fields import Field
-from .linsolve import factorize
+from .linsolve import factorize, negative_pivots
 from .network import Network
 from .results import SolveResult, StepRecord
 from .system import State, System
@@ -200,13 +200,6 @@ def strain_warnings(system: System, state: State) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _negative_pivots(lu) -> int:
-    """Negative pivots of a factorisation that kept the symmetric ordering, else -1."""
-    if np.array_equal(lu.perm_r, lu.perm_c):
-        return int(np.count_nonzero(lu.U.diagonal() < 0.0))
-    return -1
-
-
 def newton(system: System, state: State, lam: float, options: SolverOptions,
            deadline: float | None = None) -> NewtonOutcome:
     """Solve r(q, lam) = 0 on the free DOFs from ``state`` (prescribed DOFs already set).
@@ -243,7 +236,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         except RuntimeError as exc:  # singular factor
             return outcome(state, False, it, f"tangent is singular ({exc})")
         if system.symmetric_tangent:
-            p = _negative_pivots(lu)
+            p = negative_pivots(lu)
             if p >= 0:
                 pivots.append(p)
         if not np.all(np.isfinite(dq_free)):
