@@ -71,7 +71,10 @@ from .resources import check_lattice_size
 from .schema import Key, coerce, read_toml
 
 __all__ = ["SCHEMA", "load_case", "run_case", "CaseSpec", "FAMILIES", "PRESETS",
-           "PATTERNS", "LOAD_TYPES"]
+           "PATTERNS", "LOAD_TYPES", "STAGES"]
+
+#: The stages of :func:`run_case`, in order, as passed to its ``progress`` callback.
+STAGES = ("loading kernels", "building the lattice", "solving", "writing results")
 
 FAMILIES = {"re-entrant": lt.ReEntrant, "hexagonal": lt.Hexagonal,
             "semi-re-entrant": lt.SemiReEntrant}
@@ -331,21 +334,31 @@ def _json_ready(obj):
 
 
 def run_case(path_or_dict, out_dir, *, force: bool = False,
-             max_memory: float | None = None) -> dict:
+             max_memory: float | None = None, progress=None, warm=None) -> dict:
     """Solve a case (TOML path or dict) and write its results into ``out_dir``.
 
     Returns the summary dict that is written to ``summary.json`` (SI units: displacements
     in m, field in T). Raises ValueError on a bad case or a refused output folder
     (:func:`check_output_folder`; ``force`` overwrites an earlier ``summary.json``), before
     anything is written (see the module docstring).
+
+    ``progress``: optional ``callback(stage: str)``, called as each of :data:`STAGES`
+    begins. ``warm``: optional function of no arguments run once the case is checked and
+    before anything is solved (the CLI passes :func:`rodmag.app.warmup.warm_up`, so that
+    compilation is neither in ``wall_time`` nor spent on a case that is refused).
     """
+    stage = progress or (lambda name: None)
     spec = load_case(path_or_dict, max_memory)
     cfg = spec.config
     out = check_output_folder(out_dir, force)
     spec.cell()  # geometry errors before the folder is made
+    stage(STAGES[0])
+    if warm is not None:
+        warm()
+    stage(STAGES[1])
     out.mkdir(parents=True, exist_ok=True)
     if cfg["lattice"]["wrap"]:
-        return _run_cylinder_case(spec, out)
+        return _run_cylinder_case(spec, out, stage)
     lat, bnd, load = cfg["lattice"], cfg["boundary"], cfg["load"]
     cell = spec.cell()
     geo = lt.tile(cell, lat["nx"], lat["ny"], placement=lat["placement"])
@@ -357,6 +370,7 @@ def run_case(path_or_dict, out_dir, *, force: bool = False,
         field=load["B"] if by_field else None,
         top_strain=None if by_field else load["strain"])
     net, sets, field = prob.network, prob.node_sets, prob.field
+    stage(STAGES[2])
     steps = load["steps"]
     lams = np.linspace(0.0, 1.0, steps + 1)
     if not by_field:
@@ -381,6 +395,7 @@ def run_case(path_or_dict, out_dir, *, force: bool = False,
             row["applied_strain"] = eps_y
             row["poisson_ratio"] = -(m.right_mean_ux / geo.width) / eps_y
         curve.append(row)
+    stage(STAGES[3])
     files = {}
     if cfg["output"]["vtu"]:
         files["vtu"] = str(pl.write_vtu(sol, out / "result.vtu"))
@@ -428,7 +443,7 @@ def _write_summary(spec, geometry: dict, sol, definitions: dict, curve: list, fi
     return summary
 
 
-def _run_cylinder_case(spec, out: Path) -> dict:
+def _run_cylinder_case(spec, out: Path, stage=lambda name: None) -> dict:
     """A wrapped lattice: the bottom ring clamped; a field, or the top ring moved along z."""
     cfg = spec.config
     lat, load = cfg["lattice"], cfg["load"]
@@ -443,6 +458,7 @@ def _run_cylinder_case(spec, out: Path) -> dict:
                                field=load["B"] if by_field else None,
                                axial_strain=None if by_field else load["strain"])
     net, field = prob.network, prob.field
+    stage(STAGES[2])
     sol = prob.solve(steps=load["steps"], magnetic_model=load["magnetic_model"],
                      options=spec.options(), history=True)
     curve = []
@@ -457,6 +473,7 @@ def _run_cylinder_case(spec, out: Path) -> dict:
         elif m.axial_strain != 0:
             row["poisson_ratio"] = -(m.mean_radius_change / geom.radius) / m.axial_strain
         curve.append(row)
+    stage(STAGES[3])
     files = {}
     if cfg["output"]["vtu"]:
         files["vtu"] = str(pl.write_vtu(sol, out / "result.vtu"))

@@ -1,4 +1,13 @@
-"""Command line: ``rodmag demo``, ``solve CASE.toml``, ``validate``, ``sweep SWEEP.toml``.
+"""Command line: ``rodmag demo``, ``solve CASE.toml``, ``validate``, ``sweep SWEEP.toml``,
+``example NAME`` (copy a shipped case file here; ``--list``), ``--version``.
+
+First run: ``demo``, ``cantilever`` and ``solve`` load the numba kernels before any timed
+solve (:func:`rodmag.app.warmup.warm_up`): on a cold cache ``compiling kernels (first run
+only)`` goes to stderr before compiling and the compile time is reported apart, so the solve
+times printed never include compilation. Progress bars (tqdm, stderr, only on a terminal;
+``--no-progress`` turns them off) follow ``demo`` and ``solve`` stage by stage, ``validate``
+section by section (when the report accepts a progress callback) and ``sweep`` design by
+design.
 
 The application floor: it may import every floor below it (engine, lattices, validation). The
 sweep engine names no evaluator; this module names the lattice design evaluator for sweep files.
@@ -21,6 +30,7 @@ Every error is one line on stderr, ``rodmag <command>: error: ...``, naming the 
 from __future__ import annotations
 
 import argparse
+import inspect
 import os
 import sqlite3
 import sys
@@ -30,9 +40,11 @@ from pathlib import Path
 import rodmag
 
 from . import designs
-from .cases import check_output_folder, run_case
+from .cases import STAGES, check_output_folder, run_case
 from .demo import cantilever_demo, print_table, s4_demo
+from .examples import copy_example, list_examples
 from .sweep import run_sweep_file
+from .warmup import warm_up
 
 __all__ = ["main", "SWEEP_EVALUATOR", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT",
            "EXIT_INTERNAL"]
@@ -70,15 +82,61 @@ def _gigabytes(text: str) -> float:
     return v * 1e9
 
 
+def _bar(total: int, desc: str, enabled: bool):
+    """A tqdm bar on stderr, shown only on a terminal (``disable=None``) and when enabled."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="stage", file=sys.stderr, leave=False,
+                disable=None if enabled else True)
+
+
+def _stages(bar):
+    """A callback ``stage(name)``: finishes the previous stage and names the next."""
+    state = {"started": False}
+
+    def stage(name: str) -> None:
+        if state["started"]:
+            bar.update(1)
+        state["started"] = True
+        bar.set_postfix_str(name, refresh=True)
+
+    return stage
+
+
 def _cmd_demo(args) -> int:
     out = _out_folder(args.out, ("s4.png", "cantilever.png"))
     out.mkdir(parents=True, exist_ok=True)
-    if not args.cantilever:
-        rows, png = s4_demo(out)
-        print_table(rows, ["quantity", "paper", "this model", "difference"])
-        print(f"wrote {png}")
-    png = cantilever_demo(out)
+    warm_up()
+    with _bar(1 if args.cantilever else 2, "rodmag demo", not args.no_progress) as bar:
+        if not args.cantilever:
+            bar.set_postfix_str("S4 array", refresh=True)
+            rows, png = s4_demo(out)
+            bar.update(1)
+            bar.clear()
+            print_table(rows, ["quantity", "paper", "this model", "difference"])
+            print(f"wrote {png}")
+        bar.set_postfix_str("cantilever", refresh=True)
+        bar.clear()
+        png = cantilever_demo(out)
+        bar.update(1)
     print(f"wrote {png}")
+    return 0
+
+
+def _cmd_example(args) -> int:
+    if args.list or args.name is None:
+        if args.name is None and not args.list:
+            raise BadInput("name an example (rodmag example NAME), or list them with --list")
+        rows = list_examples()
+        width = max(len(n) for n, _ in rows)
+        for name, text in rows:
+            print(f"{name.ljust(width)}  {text}")
+        return 0
+    path = copy_example(args.name, args.out, force=args.force)
+    print(f"wrote {path}")
+    kind = "sweep" if path.name.startswith("sweep_") else "solve"
+    print(f"run it with: rodmag {kind} {path}" + ("" if kind == "sweep" else
+                                                  f" --out {path.stem}"))
     return 0
 
 
@@ -89,6 +147,7 @@ def _cmd_cantilever(args) -> int:
         raise BadInput(f"--elements must be between 1 and 100000, got {args.elements!r}")
     out = _out_folder(args.out, ("cantilever.png",))
     out.mkdir(parents=True, exist_ok=True)
+    warm_up()
     png = cantilever_demo(out, load=args.load, elements=args.elements)
     print(f"wrote {png}")
     return 0
@@ -98,11 +157,17 @@ def _cmd_solve(args) -> int:
     case = Path(args.case)
     if case.is_dir():
         raise BadInput(f"case file {str(case)!r} is a folder, not a TOML file")
-    summary = run_case(case, args.out, force=args.force, max_memory=args.max_memory)
+    with _bar(len(STAGES), f"rodmag solve {case.name}", not args.no_progress) as bar:
+        summary = run_case(case, args.out, force=args.force, max_memory=args.max_memory,
+                           progress=_stages(bar), warm=warm_up)
+        bar.update(1)
     status = summary.get("status", {})
     for key in ("converged", "load_factor", "newton_iterations", "wall_time", "message"):
         if key in status:
-            print(f"{key}: {status[key]}")
+            value = status[key]
+            if key == "wall_time":  # the solve only: kernels were loaded before (warm_up)
+                value = f"{value:.3g} s (solve only; compilation excluded)"
+            print(f"{key}: {value}")
     for key, value in summary.get("final", {}).items():
         if isinstance(value, float):
             print(f"{key}: {value:.6g}")
@@ -113,8 +178,19 @@ def _cmd_solve(args) -> int:
 def _cmd_validate(args) -> int:
     from validation.report import run_validation  # the studies load only for this command
 
-    report = run_validation(_out_folder(args.out, ("report.md", "report.html")),
-                            quick=args.quick)
+    out = _out_folder(args.out, ("report.md", "report.html"))
+    kwargs = {"quick": args.quick}
+    accepts = inspect.signature(run_validation).parameters
+    bar = None
+    if "progress" in accepts and not args.no_progress:  # section by section, if offered
+        bar = _bar(None, "rodmag validate", True)
+        bar.unit = "section"
+        kwargs["progress"] = _stages(bar)
+    try:
+        report = run_validation(out, **kwargs)
+    finally:
+        if bar is not None:
+            bar.close()
     print(f"report written to {report.path}")
     for section, error in report.failures:
         print(f"rodmag validate: study failed: {section}: {error}", file=sys.stderr)
@@ -146,6 +222,7 @@ def main(argv=None) -> int:
     p = sub.add_parser("demo", help="run the main demonstration (prints a table, writes PNGs)")
     p.add_argument("--out", default="rodmag-demo", help="output folder (default: rodmag-demo)")
     p.add_argument("--cantilever", action="store_true", help="only the magnetic cantilever")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("cantilever", help="hard-magnetic cantilever against the elastica")
     p.add_argument("--load", type=float, default=10.0, help="A M B L^2 / EI (default 10)")
@@ -160,10 +237,12 @@ def main(argv=None) -> int:
     p.add_argument("--max-memory", type=_gigabytes, default=None, metavar="GB",
                    help="refuse a case whose estimated memory exceeds this (default: half "
                         "of the machine's memory)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_solve)
     p = sub.add_parser("validate", help="cross-validation report: rod model vs continuum FEM")
     p.add_argument("--out", required=True, help="output folder for report.md / report.html")
     p.add_argument("--quick", action="store_true", help="coarse versions (under two minutes)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_validate)
     p = sub.add_parser("sweep", help="run a parameter sweep described in a TOML file")
     p.add_argument("sweep", help="sweep file (.toml)")
@@ -179,6 +258,12 @@ def main(argv=None) -> int:
                    help="refuse a sweep whose points need more than this (default: half of "
                         "the machine's memory)")
     p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser("example", help="copy a shipped example case into a folder (--list)")
+    p.add_argument("name", nargs="?", help="example name (see --list)")
+    p.add_argument("--list", action="store_true", help="list the shipped examples")
+    p.add_argument("--out", default=".", help="destination folder (default: here)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.set_defaults(func=_cmd_example)
     for sp in sub.choices.values():
         sp.epilog, sp.formatter_class = _EPILOG, argparse.RawDescriptionHelpFormatter
     args = parser.parse_args(argv)

@@ -1,0 +1,135 @@
+"""First-run honesty: the compile notice before compiling, compile time apart from solve
+times, progress callbacks (rodmag.app.warmup, the CLI, cases.run_case)."""
+
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rodmag.app import cases, cli, warmup
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+COLD = warmup.CacheState(kernels=5, indexed=0, stale=0, folder=Path("/nowhere"))
+WARM = warmup.CacheState(kernels=5, indexed=5, stale=0, folder=Path("/nowhere"))
+
+
+def test_cache_state_sees_the_engine_kernels():
+    state = warmup.kernel_cache_state()
+    assert state.kernels >= 10  # so3, _linalg, element, assembly, system
+    assert state.folder is not None
+
+
+def test_cold_when_stale_or_empty():
+    assert COLD.cold and not WARM.cold
+    assert warmup.CacheState(5, 4, 1, None).cold  # one index older than its source
+    assert not warmup.CacheState(0, 0, 0, None).cold
+    assert not warmup.CacheState(5, 0, 0, None, jit_disabled=True).cold
+
+
+def test_empty_cache_folder_is_cold(tmp_path):
+    """Only inspects (no compilation): a fresh NUMBA_CACHE_DIR holds no index."""
+    code = "from rodmag.app.warmup import kernel_cache_state as k; print(k().cold)"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=120, check=True)
+    assert out.stdout.strip() == "True"
+
+
+def test_notice_comes_before_compiling(monkeypatch):
+    stream = io.StringIO()
+    seen = []
+    states = iter([COLD, WARM])
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append(stream.getvalue()))
+    warmup.warm_up(stream)
+    assert seen == ["compiling kernels (first run only) ...\n"]
+    assert "not included in the solve times" in stream.getvalue()
+
+
+def test_unwritable_cache_is_said(monkeypatch):
+    stream = io.StringIO()
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: COLD)
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda: None)
+    warmup.warm_up(stream)
+    assert "every run compiles" in stream.getvalue()
+
+
+def test_warm_cache_is_silent(monkeypatch):
+    stream = io.StringIO()
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: WARM)
+    spent = warmup.warm_up(stream)
+    assert spent < warmup.NOTICE_SECONDS or stream.getvalue().startswith("kernels loaded")
+    if spent < warmup.NOTICE_SECONDS:
+        assert stream.getvalue() == ""
+
+
+def test_cli_prints_the_notice_on_stderr(tmp_path, capsys, monkeypatch):
+    states = iter([COLD, WARM])
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    assert cli.main(["cantilever", "--elements", "4", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr()
+    assert "compiling kernels (first run only)" in out.err
+    assert "compiling" not in out.out
+
+
+def _small_case(tmp_path) -> Path:
+    text = (EXAMPLES / "s4_magnetic.toml").read_text()
+    text = text.replace("elements_per_strut = 8", "elements_per_strut = 2")
+    case = tmp_path / "case.toml"
+    case.write_text(text.replace("nx = 6", "nx = 2").replace("ny = 6", "ny = 2"))
+    return case
+
+
+def test_run_case_stages_and_warm_order(tmp_path):
+    calls = []
+    cases.run_case(_small_case(tmp_path), tmp_path / "o", progress=calls.append,
+                   warm=lambda: calls.append("warm"))
+    assert calls == [cases.STAGES[0], "warm", *cases.STAGES[1:]]
+
+
+def test_bad_case_refused_before_warming(tmp_path):
+    case = tmp_path / "bad.toml"
+    case.write_text("[lattice]\nnx = -1\n")
+    calls = []
+    with pytest.raises(ValueError):
+        cases.run_case(case, tmp_path / "o", warm=lambda: calls.append("warm"))
+    assert calls == []
+
+
+def test_validate_passes_a_progress_callback_when_offered(tmp_path, monkeypatch):
+    import validation.report as report
+
+    seen = {}
+
+    class Report:
+        path, failures, ok = tmp_path / "report.md", [], True
+
+    def fake(out_dir, quick=False, progress=None):
+        seen["progress"] = progress
+        for name in ("S7", "Unit cell"):
+            if progress is not None:
+                progress(name)
+        return Report()
+
+    monkeypatch.setattr(report, "run_validation", fake)
+    assert cli.main(["validate", "--out", str(tmp_path), "--quick"]) == 0
+    assert callable(seen["progress"])
+    assert cli.main(["validate", "--out", str(tmp_path), "--no-progress"]) == 0
+    assert seen["progress"] is None
+
+
+@pytest.mark.slow
+def test_real_first_run_compiles_once(tmp_path):
+    """A fresh numba cache: the notice, then the compile; the second run is silent."""
+    code = "from rodmag.app.warmup import warm_up; warm_up()"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=600, check=True)
+    assert first.stderr.startswith("compiling kernels (first run only)")
+    assert "kernels compiled in" in first.stderr
+    second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                            text=True, timeout=600, check=True)
+    assert "compiling" not in second.stderr
