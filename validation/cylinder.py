@@ -76,26 +76,37 @@ def _study(name, prob: lt.LatticeProblem, steps, model, params):
                          rows[:, 3], nu, res.converged, res.message, res, geom, sets, params)
 
 
+#: S3's joint model. With the default rigid_centreline joints the wrapped 10 x 10 lattice jumps
+#: to another branch near 3 % axial strain and stops at a limit point near 4.4 % (a 6 x 6
+#: cylinder does the same near 3.5 %); until that is understood S3 uses the plain network.
+S3_JOINT_MODEL = "plain"
+
+
 def s3(t: float = 0.3e-3, *, cells=(10, 10), strain: float = 0.2, elements: int = 8,
-       steps: int = 10, depth: float = 1e-3, model: str = "continuum") -> CylinderStudy:
-    """S3: wrapped half-scale cell, bottom ring clamped, top ring +``strain`` axially."""
+       steps: int = 10, depth: float = 1e-3, model: str = "continuum",
+       joint_model: str | None = S3_JOINT_MODEL) -> CylinderStudy:
+    """S3: wrapped half-scale cell, bottom ring clamped, top ring +``strain`` axially
+    (``joint_model``: see :data:`S3_JOINT_MODEL`)."""
     geom = lt.cylinder(lt.paper_mechanical_cell(t=t, depth=depth), cells[0], cells[1])
     prob = lt.cylinder_problem(geom, paper_material(), elements_per_strut=elements,
-                               axial_strain=strain)
+                               axial_strain=strain, joint_model=joint_model)
     return _study("S3", prob, steps, model,
-                  dict(t=t, cells=cells, strain=strain, elements=elements, depth=depth))
+                  dict(t=t, cells=cells, strain=strain, elements=elements, depth=depth,
+                       joint_model=joint_model))
 
 
 def s6(t: float = 1e-3, *, cells=(6, 6), field: float = 0.04, elements: int = 8,
        steps: int = 4, depth: float = 1e-3, model: str = "continuum",
-       magnetization=None) -> CylinderStudy:
+       magnetization=None, joint_model: str | None = None) -> CylinderStudy:
     """S6: wrapped magnetic cell, bottom ring clamped, B = ``field`` T along the axis."""
     geom = lt.cylinder(lt.paper_magnetic_cell(t=t, depth=depth), cells[0], cells[1])
     pattern = lt.paper_pattern() if magnetization is None else magnetization
     prob = lt.cylinder_problem(geom, paper_material(), elements_per_strut=elements,
-                               magnetization=pattern, field=(0.0, 0.0, field))
+                               magnetization=pattern, field=(0.0, 0.0, field),
+                               joint_model=joint_model)
     return _study("S6", prob, steps, model,
-                  dict(t=t, cells=cells, field=field, elements=elements, depth=depth))
+                  dict(t=t, cells=cells, field=field, elements=elements, depth=depth,
+                       joint_model=joint_model))
 
 
 def cells_around_sweep(counts=range(4, 17, 2), *, t: float = 1e-3, cells_along: int = 6,

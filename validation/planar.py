@@ -92,7 +92,8 @@ def planar_network(
     magnetization=None,
     roller: str = "symmetry",
     rollers: tuple[str, ...] = ("left", "bottom"),
-    rigid_end_length=0.0,
+    rigid_end_length=None,
+    joint_model: str | None = None,
 ):
     """Planar network of a lattice with rollers; returns ``(network, node_sets)``.
 
@@ -101,7 +102,7 @@ def planar_network(
     material = paper_material() if material is None else material
     prob = lt.planar_problem(geometry, material, elements_per_strut=elements_per_strut,
                              magnetization=magnetization, roller=roller, rollers=rollers,
-                             rigid_end_length=rigid_end_length)
+                             rigid_end_length=rigid_end_length, joint_model=joint_model)
     return prob.network, dict(prob.node_sets)
 
 
@@ -182,6 +183,7 @@ def mechanical_study(
     cell: lt.HoneycombCell | None = None,
     material: rm.Material | None = None,
     options: rm.SolverOptions | None = None,
+    joint_model: str | None = None,
 ) -> MechanicalResult:
     """Top edge displaced by ``max_strain * H`` in ``n_points`` equal steps; rollers left, bottom.
 
@@ -198,7 +200,7 @@ def mechanical_study(
     geo = lt.tile(cell, nx, ny)
     material = paper_material() if material is None else material
     prob = lt.planar_problem(geo, material, elements_per_strut=elements_per_strut,
-                             roller=roller, top_strain=max_strain)
+                             roller=roller, top_strain=max_strain, joint_model=joint_model)
     net, sets = prob.network, dict(prob.node_sets)
     H, W = geo.height, geo.width
     lams = np.linspace(0.0, 1.0, n_points + 1)[1:]
@@ -257,12 +259,13 @@ class MagneticResult:
         return self.measures.top_mean_uy
 
 
-def _magnetic_setup(t, nx, ny, cell, magnetization, material, elements_per_strut, roller):
+def _magnetic_setup(t, nx, ny, cell, magnetization, material, elements_per_strut, roller,
+                    joint_model=None):
     cell = lt.paper_magnetic_cell(t=t) if cell is None else cell
     geo = lt.tile(cell, nx, ny)
     mag = lt.paper_pattern() if magnetization is None else magnetization
     net, sets = planar_network(geo, material, elements_per_strut=elements_per_strut,
-                               magnetization=mag, roller=roller)
+                               magnetization=mag, roller=roller, joint_model=joint_model)
     return cell, geo, net, sets
 
 
@@ -280,6 +283,7 @@ def s4_magnetic(
     magnetization=None,
     material: rm.Material | None = None,
     options: rm.SolverOptions | None = None,
+    joint_model: str | None = None,
 ) -> MagneticResult:
     """S4: the paper's 6 x 6 magnetic array (rollers left and bottom) under a uniform field.
 
@@ -289,7 +293,7 @@ def s4_magnetic(
     """
     _check_choice("magnetic_model", magnetic_model, MAGNETIC_MODELS)
     cell, geo, net, sets = _magnetic_setup(t, nx, ny, cell, magnetization, material,
-                                           elements_per_strut, roller)
+                                           elements_per_strut, roller, joint_model)
     B = rm.UniformField(field)
     sol = rm.solve(net, B, steps=steps, magnetic_model=magnetic_model, options=options)
     return MagneticResult(
@@ -338,6 +342,7 @@ def s5_field_sweep(
     magnetization=None,
     material: rm.Material | None = None,
     options: rm.SolverOptions | None = None,
+    joint_model: str | None = None,
 ) -> FieldSweepResult:
     """S5: S4 against B = 0 .. ``field_max`` (n_points + 1 values, 0 included), load-stepped.
 
@@ -347,7 +352,7 @@ def s5_field_sweep(
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     cell, geo, net, sets = _magnetic_setup(t, nx, ny, cell, magnetization, material,
-                                           elements_per_strut, roller)
+                                           elements_per_strut, roller, joint_model)
     lams = np.linspace(0.0, 1.0, n_points + 1)
     states, sol = follow_load_path(net, rm.UniformField(field_max * d), lams, magnetic_model,
                                    options, substeps=substeps)
@@ -393,6 +398,7 @@ def s4_width_scan(
     nx: int = PAPER.s4_nx,
     ny: int = PAPER.s4_ny,
     options: rm.SolverOptions | None = None,
+    joint_model: str | None = None,
 ) -> WidthScanResult:
     """S4 for each t in ``t_values`` (m); default ``n_points`` from 0.25 to 0.995 of t_max."""
     cell0 = lt.paper_magnetic_cell(t=DEFAULT_T_MAGNETIC)
@@ -403,7 +409,8 @@ def s4_width_scan(
     rows = []
     for t in ts:
         r = s4_magnetic(float(t), field=field, magnetic_model=magnetic_model, roller=roller,
-                        nx=nx, ny=ny, elements_per_strut=elements_per_strut, options=options)
+                        nx=nx, ny=ny, elements_per_strut=elements_per_strut, options=options,
+                        joint_model=joint_model)
         m = r.measures
         vals = (m.right_mean_ux, m.top_mean_uy, m.max_ux, m.max_uy)
         rows.append(vals if r.converged else (math.nan,) * 4)
@@ -468,6 +475,7 @@ def calibrate_width(
     predict_sweep: bool = True,
     sweep_points: int = 8,
     options: rm.SolverOptions | None = None,
+    joint_model: str | None = None,
 ) -> CalibrationResult:
     """Find t (m) with S4's mean right-edge displacement equal to ``target`` (m).
 
@@ -478,7 +486,7 @@ def calibrate_width(
     (t/l > ``stocky_limit``), ``message`` says so plainly and the scan is returned.
     """
     kw = dict(magnetic_model=magnetic_model, roller=roller, field=field,
-              elements_per_strut=elements_per_strut, options=options)
+              elements_per_strut=elements_per_strut, options=options, joint_model=joint_model)
     scan = s4_width_scan(t_values, n_points=n_scan, **kw)
     ts, ur = scan.t_values, scan.right_mean_ux
     l = scan.l  # noqa: E741
@@ -538,7 +546,7 @@ def calibrate_width(
         if predict_sweep:
             sweep = s5_field_sweep(t_pred, magnetic_model=magnetic_model, roller=roller,
                                    elements_per_strut=elements_per_strut, n_points=sweep_points,
-                                   options=options,
+                                   options=options, joint_model=joint_model,
                                    field_max=max(PAPER.s5_field_max, float(np.linalg.norm(field))),
                                    direction=np.asarray(field, float) / np.linalg.norm(field))
     return CalibrationResult(
@@ -576,6 +584,7 @@ def poisson_limit(
     nx: int = 1,
     ny: int = 1,
     material: rm.Material | None = None,
+    joint_model: str | None = "plain",
 ) -> PoissonLimitResult:
     """nu_yx of the re-entrant cell (default: the paper's mechanical cell) at small strain.
 
@@ -584,14 +593,15 @@ def poisson_limit(
     rollers on the left and bottom, the top displaced by ``applied_strain * H`` with rz = 0
     and the right side with rz = 0 (u_x free) give the infinite lattice's response to a
     uniaxial stress along y exactly. Compared with
-    :func:`validation.references.gibson_ashby_poisson_ratios` (bending only).
+    :func:`validation.references.gibson_ashby_poisson_ratios` (bending only, of struts between
+    the vertices: the plain network, ``joint_model="plain"``, is the matching rod model).
     """
     t = float(t_over_l) * l
     cell = lt.ReEntrant.from_degrees(h=h, l=l, alpha_deg=alpha_deg, t=t, depth=1.0e-3)
     geo = lt.tile(cell, nx, ny)
     material = paper_material() if material is None else material
     prob = lt.planar_problem(geo, material, elements_per_strut=elements_per_strut,
-                             top_strain=applied_strain)
+                             top_strain=applied_strain, joint_model=joint_model)
     net, sets = prob.network, prob.node_sets
     for n in sets["right"]:
         net.fix(int(n), "rz")
