@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -30,7 +31,8 @@ from .element import ElementArrays, _element_strains
 from .sections import Material, Section, stiffness_from
 from .so3 import exp_so3_many
 
-__all__ = ["Network", "Rod", "DOF_NAMES", "RIGID_ZONE_FACTOR", "effective_shear_stiffness"]
+__all__ = ["Network", "Rod", "DOF_NAMES", "RIGID_ZONE_FACTOR", "effective_shear_stiffness",
+           "NETWORK_FORMAT", "NETWORK_FORMAT_VERSION"]
 
 #: Names of the six nodal degrees of freedom, in DOF order.
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
@@ -489,6 +491,254 @@ class Network:
             axial_magnetic_moment=axial, rod_index=rod_of,
         )
 
-    def __repr__(self):
-        return (f"Network({self.n_nodes} nodes, {len(self.rods)} rods, {self.n_elements} elements, "
-                f"{len(self._constraints)} constrained dofs, {len(self._ties)} tied nodes)")
+    # ------------------------------------------------------------------ notebook and files
+    def __repr__(self) -> str:
+        n_rigid = int(sum(self._rigid))
+        prescribed = sum(1 for v in self._constraints.values() if v != 0.0)
+        lines = [f"Network: {self.n_nodes} nodes, {len(self.rods)} rods, {self.n_elements} "
+                 f"elements ({n_rigid} rigid end zones)",
+                 f"  supports: {len(self._constraints)} constrained dofs ({prescribed} "
+                 f"prescribed non-zero), {len(self._ties)} tied nodes; loads on "
+                 f"{len(self._forces)} nodes"]
+        if self.n_nodes:
+            ext = np.ptp(self.reference_positions, axis=0) * 1e3
+            lines.append(f"  extent: {ext[0]:.4g} x {ext[1]:.4g} x {ext[2]:.4g} mm")
+        return "\n".join(lines)
+
+    def plot(self, ax=None, *, supports: bool = True, scale: float = 1e3, unit: str = "mm"):
+        """Draw the reference network into a matplotlib Figure (2D when planar, else 3D).
+
+        Rods are coloured by rod id when there are a few (<= 10), else drawn in one colour;
+        nodes with constrained DOFs are marked (``supports``). Coordinates are multiplied by
+        ``scale`` (default m -> mm). Without ``ax`` a new ``matplotlib.figure.Figure`` is made
+        (no pyplot state). Returns the Figure.
+        """
+        if self.n_elements == 0:
+            raise ValueError("the network has no rods to plot")
+        conn = np.array(self._conn, dtype=np.int64).reshape(-1, 2)
+        fixed = sorted({n for n, _ in self._constraints}) if supports else []
+        rod_of = np.array(self._rod_of)
+        return _draw_network(self.reference_positions, conn, ax=ax, scale=scale, unit=unit,
+                             values=rod_of if len(self.rods) <= 10 else None,
+                             categorical=True, marked=fixed,
+                             title=f"{len(self.rods)} rods, {self.n_elements} elements")
+
+    def to_dict(self) -> dict:
+        """The network as plain JSON-ready data (the format of :meth:`save`)."""
+        fl = lambda a: np.asarray(a, dtype=float).tolist()  # noqa: E731
+        rods = []
+        for r in self.rods:
+            sec, mat = r.section, r.material
+            rods.append({
+                "start": int(r.start), "end": int(r.end),
+                "nodes": [int(i) for i in r.nodes], "elements": [int(i) for i in r.elements],
+                "section": {"area": sec.area, "I2": sec.I2, "I3": sec.I3, "J": sec.J,
+                            "shear_coefficient": sec.shear_coefficient,
+                            "width": sec.width, "depth": sec.depth},
+                "material": {"shear_modulus": mat.shear_modulus,
+                             "bulk_modulus": mat.bulk_modulus},
+                "magnetization": fl(r.magnetization),
+                "magnetization_frame": r.magnetization_frame,
+            })
+        return {
+            "format": NETWORK_FORMAT, "version": NETWORK_FORMAT_VERSION,
+            "units": {"positions": "m", "area": "m^2", "I2, I3, J": "m^4",
+                      "moduli": "Pa", "magnetization": "A/m", "force": "N", "moment": "N m",
+                      "prescribed": "m or rad (per unit load factor)",
+                      "tie offset": "m (per unit load factor)"},
+            "residual_bending_flexibility": self.residual_bending_flexibility,
+            "nodes": {"positions": fl(self.reference_positions),
+                      "added_by_user": [bool(u) for u in self._user]},
+            "rods": rods,
+            "elements": {"connectivity": [[int(a), int(b)] for a, b in self._conn],
+                         "rod": [int(i) for i in self._rod_of],
+                         "rigid_end_zone": [bool(v) for v in self._rigid],
+                         "reference_triad_a": fl(self._Da), "reference_triad_b": fl(self._Db)},
+            "constraints": [{"node": int(n), "dof": DOF_NAMES[c], "value": float(v)}
+                            for (n, c), v in self._constraints.items()],
+            "loads": [{"node": int(n), "force": fl(f[:3]), "moment": fl(f[3:])}
+                      for n, f in self._forces.items()],
+            "ties": [{"node": int(n), "master": int(m), "offset": fl(o)}
+                     for n, (m, o) in self._ties.items()],
+        }
+
+    def save(self, path) -> Path:
+        """Write the network to ``path`` as JSON (format ``"rodmag-network"``, version 1).
+
+        The file is human-readable and complete: node positions, rods (section, material,
+        magnetization), elements with their reference triads (columns d1, d2, d3), supports,
+        prescribed values, loads and ties, in SI units (listed in its ``"units"``). Floats are
+        written with their shortest exact repr, so :meth:`load` gives back a network whose
+        solve is identical bit for bit. Returns the path.
+        """
+        import json
+
+        path = Path(path)
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
+        path.write_text(text + "\n", encoding="utf-8")
+        return path
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "network data") -> Network:
+        """The network of :meth:`to_dict` data; ValueError naming what is wrong."""
+        if not isinstance(data, dict) or data.get("format") != NETWORK_FORMAT:
+            got = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise ValueError(f"{where} is not a rodmag network file (\"format\": "
+                             f"{NETWORK_FORMAT!r} expected, got {got!r})")
+        if data.get("version") != NETWORK_FORMAT_VERSION:
+            raise ValueError(f"{where}: network file version {data.get('version')!r} is not "
+                             f"supported (this rodmag reads version {NETWORK_FORMAT_VERSION})")
+        try:
+            net = cls(residual_bending_flexibility=bool(data["residual_bending_flexibility"]))
+            X = np.asarray(data["nodes"]["positions"], dtype=float).reshape(-1, 3)
+            user = [bool(u) for u in data["nodes"]["added_by_user"]]
+            el = data["elements"]
+            conn = [(int(a), int(b)) for a, b in el["connectivity"]]
+            Da = np.asarray(el["reference_triad_a"], dtype=float).reshape(-1, 3, 3)
+            Db = np.asarray(el["reference_triad_b"], dtype=float).reshape(-1, 3, 3)
+            rod_of = [int(i) for i in el["rod"]]
+            rigid = [bool(v) for v in el["rigid_end_zone"]]
+            rods = []
+            for r in data["rods"]:
+                s = r["section"]
+                rods.append(Rod(
+                    start=int(r["start"]), end=int(r["end"]),
+                    nodes=np.array(r["nodes"], dtype=np.int64),
+                    elements=np.array(r["elements"], dtype=np.int64),
+                    section=Section(area=s["area"], I2=s["I2"], I3=s["I3"], J=s["J"],
+                                    shear_coefficient=s["shear_coefficient"],
+                                    width=s["width"], depth=s["depth"]),
+                    material=Material(**r["material"]),
+                    magnetization=_finite_vector("magnetization", r["magnetization"]),
+                    magnetization_frame=str(r["magnetization_frame"])))
+            constraints = {}
+            for c in data["constraints"]:
+                constraints[(int(c["node"]), DOF_NAMES.index(c["dof"]))] = float(c["value"])
+            forces = {int(f["node"]): np.concatenate([_finite_vector("force", f["force"]),
+                                                      _finite_vector("moment", f["moment"])])
+                      for f in data["loads"]}
+            ties = {int(t["node"]): (int(t["master"]), _finite_vector("offset", t["offset"]))
+                    for t in data["ties"]}
+        except (KeyError, TypeError, IndexError) as exc:
+            raise ValueError(f"{where}: malformed network file ({type(exc).__name__}: "
+                             f"{exc})") from None
+        n, m = X.shape[0], len(conn)
+        if len(user) != n or Da.shape != (m, 3, 3) or Db.shape != (m, 3, 3) or \
+                len(rod_of) != m or len(rigid) != m:
+            raise ValueError(f"{where}: inconsistent sizes ({n} nodes, {m} elements)")
+        if conn and (min(min(c) for c in conn) < 0 or max(max(c) for c in conn) >= n):
+            raise ValueError(f"{where}: an element names a node that does not exist")
+        if rod_of and (min(rod_of) < 0 or max(rod_of) >= len(rods)):
+            raise ValueError(f"{where}: an element names a rod that does not exist")
+        if not np.all(np.isfinite(X)):
+            raise ValueError(f"{where}: node positions must be finite")
+        for k in list(constraints) + list(forces) + list(ties):
+            node = k[0] if isinstance(k, tuple) else k
+            if not 0 <= node < n:
+                raise ValueError(f"{where}: node {node} of a support, load or tie does not "
+                                 f"exist (valid ids: 0 to {n - 1})")
+        net._X = [p.copy() for p in X]
+        net._user = user
+        net.rods = rods
+        net._conn = conn
+        net._Da = [d.copy() for d in Da]
+        net._Db = [d.copy() for d in Db]
+        net._rod_of = rod_of
+        net._rigid = rigid
+        net._constraints = constraints
+        net._forces = forces
+        net._ties = ties
+        return net
+
+    @classmethod
+    def load(cls, path) -> Network:
+        """Read a network written by :meth:`save` (ValueError for another file or version)."""
+        import json
+
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{str(path)!r} is not a rodmag network file (not JSON: "
+                             f"{exc})") from None
+        return cls.from_dict(data, where=repr(str(path)))
+
+
+#: The ``"format"`` of a saved network (:meth:`Network.save`) and its version.
+NETWORK_FORMAT = "rodmag-network"
+NETWORK_FORMAT_VERSION = 1
+
+
+def _is_planar(*arrays, rtol: float = 1e-9) -> bool:
+    pts = np.concatenate([np.asarray(a, dtype=float).reshape(-1, 3) for a in arrays])
+    size = max(float(np.ptp(pts, axis=0).max()), 1e-300)
+    return float(np.ptp(pts[:, 2])) <= rtol * size
+
+
+def _draw_network(x, conn, *, ax=None, reference=None, values=None, value_label="",
+                  categorical=False, marked=(), scale=1e3, unit="mm", title=""):
+    """Draw elements ``conn`` (n_el, 2) on positions ``x`` (n_nodes, 3) m; returns the Figure.
+
+    2D (x, y) when every point (and ``reference``) has the same z, else 3D. ``values``
+    (n_el,) colours the elements (a colour bar unless ``categorical``); ``marked`` node ids
+    get a marker. No pyplot: a new ``matplotlib.figure.Figure`` unless ``ax`` is given.
+    """
+    from matplotlib import colormaps
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
+    planar = _is_planar(x, *(() if reference is None else (reference,)))
+    if ax is None:
+        fig = Figure(figsize=(6.0, 5.0))
+        ax = fig.add_subplot(projection=None if planar else "3d")
+    fig = ax.figure
+    is3d = getattr(ax, "name", "") == "3d"
+    dims = 3 if is3d else 2
+    seg = np.asarray(x)[conn][:, :, :dims] * scale
+    if is3d:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection as Lines
+    else:
+        Lines = LineCollection
+    if reference is not None:
+        ref = np.asarray(reference)[conn][:, :, :dims] * scale
+        ax.add_collection(Lines(ref, colors="0.7", linewidths=0.8, linestyles="--",
+                                label="reference"))
+    kw = {"linewidths": 1.6}
+    if values is not None:
+        values = np.asarray(values, dtype=float)
+        cmap = colormaps["tab10" if categorical else "viridis"]
+        norm = Normalize(0, 9) if categorical else Normalize(float(values.min()),
+                                                            float(values.max()) or 1.0)
+        kw["colors"] = cmap(norm(values))
+    else:
+        kw["colors"] = "C0"
+    lines = Lines(seg, label="deformed" if reference is not None else None, **kw)
+    ax.add_collection(lines)
+    if values is not None and not categorical:
+        from matplotlib.cm import ScalarMappable
+
+        fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=value_label,
+                     shrink=0.8)
+    pts = [seg.reshape(-1, dims)]
+    if reference is not None:
+        pts.append(ref.reshape(-1, dims))
+    if len(marked):
+        m = np.asarray(x)[list(marked)][:, :dims] * scale
+        ax.scatter(*m.T, marker="^", s=18, color="k", label="supports", zorder=3)
+    allp = np.concatenate(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    pad = 0.05 * max(float((hi - lo).max()), 1e-12)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    if is3d:
+        ax.set_zlim(lo[2] - pad, hi[2] + pad)
+        ax.set_zlabel(f"z ({unit})")
+        ax.set_box_aspect(np.maximum(hi - lo + 2 * pad, 1e-9 * (hi - lo).max()))
+    else:
+        ax.set_aspect("equal")
+    if title:
+        ax.set_title(title)
+    return fig

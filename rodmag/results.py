@@ -15,9 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .element import element_strains
+from .export import state_mesh as _state_mesh
+from .export import write_history as _write_history
 from .export import write_vtu as _write_vtu
 from .linsolve import tangent_inertia
-from .network import Network
+from .network import Network, _draw_network
 from .so3 import _exp_so3, _log_so3
 from .system import State, System
 
@@ -199,9 +201,75 @@ class SolveResult:
         _, K, _, _ = self.system.evaluate(self.state, self.load_factor)
         return tangent_inertia(K, self.system.symmetric_tangent)
 
-    def write_vtu(self, path) -> None:
-        """Write the deformed network to a VTU file for ParaView (see rodmag.export)."""
-        _write_vtu(self, path)
+    def write_vtu(self, path, *, rib_kinds=None, points: str = "reference"):
+        """Write this state to a VTU file for ParaView (fields: :mod:`rodmag.export`).
+
+        Points are the reference positions with a ``displacement`` field (Warp By Vector,
+        scale 1); ``rib_kinds`` (n_rods,) labels the rods. Returns the path.
+        """
+        return _write_vtu(self, path, rib_kinds=rib_kinds, points=points)
+
+    def write_pvd(self, path, *, rib_kinds=None, points: str = "reference"):
+        """Write the load steps (``history``, else ``milestones``) as a ``.pvd`` series;
+        returns the path (:func:`rodmag.export.write_history`)."""
+        return _write_history(self, path, rib_kinds=rib_kinds, points=points)
+
+    def to_pyvista(self, *, rib_kinds=None, points: str = "reference"):
+        """This state as a ``pyvista.UnstructuredGrid`` (the VTU fields; needs pyvista)::
+
+            grid = res.to_pyvista(); grid.warp_by_vector("displacement").plot()
+        """
+        try:
+            import pyvista
+        except ImportError:
+            raise ImportError("to_pyvista needs pyvista: pip install pyvista") from None
+        return pyvista.from_meshio(_state_mesh(self.system, self.state.x, self.state.R,
+                                               load_factor=self.load_factor,
+                                               rib_kinds=rib_kinds, points=points))
+
+    def plot(self, ax=None, *, reference: bool = True, color_by: str = "displacement",
+             scale: float = 1e3, unit: str = "mm"):
+        """Draw the deformed network (and the reference, grey) into a matplotlib Figure.
+
+        Planar networks (every reference and current z equal) are drawn in 2D, others in
+        3D. Elements are coloured by ``color_by``: ``"displacement"`` (|u| at the element's
+        mid-point, in ``unit``) or ``None`` (one colour). Coordinates are multiplied by
+        ``scale`` (default m -> mm). With ``ax`` the drawing goes into that Axes; otherwise
+        a new ``matplotlib.figure.Figure`` is made (no pyplot state). Returns the Figure.
+        """
+        if color_by not in ("displacement", None):
+            raise ValueError(f"color_by must be 'displacement' or None, got {color_by!r}")
+        conn = self.system.elements.connectivity
+        X0, x = self.system.X0, self.state.x
+        values = None
+        if color_by == "displacement":
+            u = np.linalg.norm(x - X0, axis=1)
+            values = 0.5 * (u[conn[:, 0]] + u[conn[:, 1]]) * scale
+        status = "" if self.converged else " (NOT converged)"
+        return _draw_network(
+            x, conn, ax=ax, reference=X0 if reference else None, values=values,
+            value_label=f"|u| ({unit})", scale=scale, unit=unit,
+            title=f"load factor {self.load_factor:.4g}{status}")
+
+    def __repr__(self) -> str:
+        net = self.network
+        status = "converged" if self.converged else "NOT converged"
+        steps = len(self.steps)
+        good = len(self.iterations)
+        lines = [
+            f"SolveResult: {status}, load factor {self.load_factor:.6g}",
+            f"  network: {net.n_nodes} nodes, {len(net.rods)} rods, {net.n_elements} "
+            f"elements; magnetic model {self.system.magnetic_model!r}",
+            f"  solver: {good} of {steps} increments converged, {self.total_iterations} "
+            f"Newton iterations, {self.wall_time:.3g} s",
+            f"  message: {self.message}",
+        ]
+        if self.warnings:
+            lines.append(f"  warnings: {len(self.warnings)} ({self.warnings[0]}"
+                         f"{' ...' if len(self.warnings) > 1 else ''})")
+        if self.history:
+            lines.append(f"  history: {len(self.history)} states (write_pvd)")
+        return "\n".join(lines)
 
     def summary(self) -> str:
         """One-line status."""
