@@ -86,8 +86,8 @@ from validation.paper import PAPER, PAPER_MAGNETIZATION_MAGNITUDE
 from .resources import check_lattice_size
 from .schema import Key, check_table
 
-__all__ = ["PARAMETERS", "DEFAULTS", "OUTPUTS", "FAMILIES", "MAGNETIZATIONS", "evaluate",
-           "build_design", "warm_up"]
+__all__ = ["PARAMETERS", "DEFAULTS", "OUTPUTS", "OUTPUT_UNITS", "COLUMN_UNITS", "FAMILIES",
+           "MAGNETIZATIONS", "evaluate", "build_design", "resolve_inputs", "warm_up"]
 
 FAMILIES = MappingProxyType({
     "reentrant": lt.ReEntrant, "re-entrant": lt.ReEntrant,
@@ -144,6 +144,40 @@ OUTPUTS = (
     "message", "n_elements",
 )
 
+#: Unit ("" = dimensionless) and meaning of every output.
+OUTPUT_UNITS = MappingProxyType({
+    "poisson_ratio": ("", "planar -(right_ux/W)/(top_uy/H); wrapped -(radial/axial strain)"),
+    "right_ux": ("m", "mean u_x of the right-edge nodes (planar)"),
+    "top_uy": ("m", "mean u_y of the top-edge nodes (planar)"),
+    "max_ux": ("m", "largest u_x over all nodes (planar)"),
+    "max_uy": ("m", "largest u_y over all nodes (planar)"),
+    "strain_x": ("", "planar right_ux / W; wrapped mean hoop strain"),
+    "strain_y": ("", "planar top_uy / H; wrapped axial strain"),
+    "mean_radius_change": ("m", "mean |(x, y)| - R over the joints (wrapped)"),
+    "max_radius_change": ("m", "largest |(x, y)| - R over the joints (wrapped)"),
+    "radial_strain": ("", "mean_radius_change / R (wrapped)"),
+    "axial_strain": ("", "axial length change / L (wrapped)"),
+    "axial_length_change": ("m", "mean u_z of the top ring minus the bottom ring (wrapped)"),
+    "peak_axial_strain": ("", "max |Gamma_1 - Gamma0_1| over the elements"),
+    "peak_shear_strain": ("", "max |(Gamma_2, Gamma_3) - reference| over the elements"),
+    "peak_bending_strain": ("", "largest surface strain from bending over the elements"),
+    "width": ("m", "array width W (circumference when wrapped)"),
+    "height": ("m", "array height H (length when wrapped)"),
+    "radius": ("m", "cylinder radius R (wrapped)"),
+    "converged": ("", "the solve reached load factor 1"),
+    "load_factor": ("", "last converged load factor"),
+    "iterations": ("", "Newton iterations over all increments"),
+    "solve_time": ("s", "wall time of the solve"),
+    "message": ("", "the solver's message"),
+    "n_elements": ("", "rod elements of the design"),
+})
+
+#: Unit and meaning of every input and output column (what a sweep store records).
+COLUMN_UNITS = MappingProxyType({
+    **{k: (key.unit, key.doc) for k, key in PARAMETERS.items()},
+    **OUTPUT_UNITS,
+})
+
 _NAN = float("nan")
 
 
@@ -175,6 +209,24 @@ def _parameters(params) -> dict:
         raise ValueError("rigid_end_length applies to planar designs only (wrap=false), got "
                          f"rigid_end_length={rel!r} with wrap=true")
     return q
+
+
+def resolve_inputs(params: dict) -> dict:
+    """Every design parameter as :func:`evaluate` uses it, defaults filled in (SI units).
+
+    ``h`` and ``t`` are the lengths used (also when given as ``h_over_l``, ``t_over_l``, which
+    are kept as given, else None); ``field`` is the field applied (T; 0.04 T, or 0 with a
+    strain, when not given); ``magnetization_magnitude`` the magnitude applied (A/m; the
+    pattern's own 2e6 A/m when not given, 0 for ``"none"``). What a sweep stores as inputs.
+    ValueError as :func:`evaluate` for parameters it refuses.
+    """
+    q = _parameters(params)
+    p = check_table(params, PARAMETERS, "")
+    out = {k: q[k] if k in q else p[k] for k in PARAMETERS}
+    if out["magnetization_magnitude"] is None:
+        out["magnetization_magnitude"] = (0.0 if q["magnetization"] == "none"
+                                          else float(PAPER_MAGNITUDE))
+    return out
 
 
 def _magnetization(q):
@@ -292,3 +344,6 @@ def warm_up() -> None:
 evaluate.parameters = tuple(DEFAULTS)
 evaluate.outputs = OUTPUTS
 evaluate.warm_up = warm_up
+evaluate.defaults = DEFAULTS
+evaluate.resolve = resolve_inputs
+evaluate.units = COLUMN_UNITS

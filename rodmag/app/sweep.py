@@ -74,9 +74,27 @@ Store (SQLite, stdlib ``sqlite3``, WAL journal)
     ``finished_at`` (Unix time). Only the calling process writes, one committed row per
     finished design, so a sweep killed at any moment keeps every design that had finished.
     An output named like an input or a bookkeeping column is stored as ``out_<name>``.
-    Table ``columns`` records each column's role and type (bool, int, float, str or json for
-    arrays), so :meth:`SweepResult.to_dataframe` gives back booleans and lists; table ``meta``
-    holds the evaluator name and the last spec.
+    Table ``columns`` records each column's role (``input``, ``output``, ``bookkeeping``),
+    type (bool, int, float, str or json for arrays), ``unit`` ("" dimensionless, NULL when the
+    evaluator gives none) and ``description``, so :meth:`SweepResult.to_dataframe` gives back
+    booleans and lists and :meth:`SweepResult.column_units` says what each column is; table
+    ``meta`` holds the evaluator name and the last spec.
+
+Inputs recorded (a row explains itself)
+    Every input the evaluator used, defaults included: if the evaluator has an attribute
+    ``resolve`` (``resolve(point) -> dict``, the lattice evaluator's
+    :func:`rodmag.app.designs.resolve_inputs`) its dict is stored, defaults filled in and
+    derived values (``h`` from ``h_over_l``, the default field) as used; else, with an
+    attribute ``defaults`` (a mapping), the defaults are merged under the point. The design
+    id stays the hash of the point as given (resume is unchanged). Units and descriptions
+    come from the evaluator's attribute ``units`` (``{name: (unit, description)}``).
+
+Exports
+    :meth:`SweepResult.to_parquet` writes each column's unit and description as Parquet
+    field metadata (``unit``, ``description``) and the whole table as schema metadata
+    ``rodmag`` (JSON: evaluator, columns). :meth:`SweepResult.to_csv` writes a sidecar
+    ``NAME.units.json`` beside ``NAME.csv`` (``{"columns": {name: {"unit", "description",
+    "role"}}, "evaluator": ...}``); the CSV itself stays plain.
 
 Resume
     ``resume=True`` skips every point whose id is already in the store ('failed' ones too,
@@ -121,7 +139,8 @@ from .schema import read_toml
 __all__ = [
     "METHODS", "STATUSES", "Parameter", "SweepSpec", "SweepResult", "design_id", "sweep",
     "run_point", "read_store", "load_spec", "run_sweep_file", "resolve_evaluator",
-    "register_evaluator", "registered_evaluators",
+    "register_evaluator", "registered_evaluators", "full_inputs", "read_column_units",
+    "units_sidecar", "BOOKKEEPING_UNITS",
 ]
 
 METHODS: tuple[str, ...] = ("grid", "random", "lhs")
@@ -130,6 +149,16 @@ STATUSES: tuple[str, ...] = ("ok", "failed", "invalid")
 _HEAD = ("id", "seq", "status", "error")
 _TAIL = ("wall_time", "worker", "finished_at")
 _RESERVED = frozenset(_HEAD + _TAIL)
+#: unit and meaning of the bookkeeping columns
+BOOKKEEPING_UNITS = {
+    "id": ("", "16-hex-digit hash of the point as given"),
+    "seq": ("", "position of the point in its sweep"),
+    "status": ("", "ok, failed or invalid"),
+    "error": ("", "why a design failed or is invalid"),
+    "wall_time": ("s", "time of the evaluator call"),
+    "worker": ("", "host:pid of the process that ran the design"),
+    "finished_at": ("s", "Unix time the row was written"),
+}
 #: the message of a design whose worker process died
 _DIED = ("its worker process died (killed by a signal, os._exit, or out of memory); the other "
          "designs in flight were run again")
@@ -759,6 +788,7 @@ class _Store:
             raise FileNotFoundError(f"the folder of the store {str(self.path)!r} does not exist")
         _check_store_file(self.path, must_exist=False)
         self.holder = None
+        self.units: Mapping = {}
         try:
             self.con = sqlite3.connect(str(self.path), timeout=60.0)
         except sqlite3.DatabaseError as exc:
@@ -773,7 +803,15 @@ class _Store:
                 "finished_at REAL)")
             self.con.execute("CREATE TABLE IF NOT EXISTS columns (name TEXT PRIMARY KEY, "
                              "role TEXT NOT NULL, key TEXT NOT NULL, kind TEXT, "
-                             "position INTEGER)")
+                             "position INTEGER, unit TEXT, description TEXT)")
+            have = {r[1] for r in self.con.execute("PRAGMA table_info(columns)")}
+            for extra in ("unit", "description"):  # a store from before units were kept
+                if extra not in have:
+                    self.con.execute(f"ALTER TABLE columns ADD COLUMN {extra} TEXT")
+            for i, (name, (unit, text)) in enumerate(BOOKKEEPING_UNITS.items()):
+                self.con.execute("INSERT OR IGNORE INTO columns (name, role, key, kind, "
+                                 "position, unit, description) VALUES (?, 'bookkeeping', "
+                                 "?, NULL, ?, ?, ?)", (name, name, i - 100, unit, text))
             self.con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, "
                              "value TEXT)")
             self.con.commit()
@@ -837,9 +875,10 @@ class _Store:
         self.holder = None
 
     def _load_columns(self):
-        rows = self.con.execute("SELECT name, role, key, kind, position FROM columns").fetchall()
-        self.columns = {name: dict(role=role, key=key, kind=kind, position=pos)
-                        for name, role, key, kind, pos in rows}
+        rows = self.con.execute("SELECT name, role, key, kind, position, unit FROM columns "
+                                "WHERE role != 'bookkeeping'").fetchall()
+        self.columns = {name: dict(role=role, key=key, kind=kind, position=pos, unit=unit)
+                        for name, role, key, kind, pos, unit in rows}
         self.by_key = {(c["role"], c["key"]): name for name, c in self.columns.items()}
 
     def close(self):
@@ -869,18 +908,34 @@ class _Store:
             name = key if key not in taken else f"out_{key}" if role == "output" else f"in_{key}"
             while name in taken:
                 name = f"{role}_{name}"
+            unit, text = self._unit(key)
             self.con.execute(f"ALTER TABLE designs ADD COLUMN {_quote(name)}")
-            self.con.execute("INSERT INTO columns (name, role, key, kind, position) VALUES "
-                             "(?, ?, ?, ?, ?)", (name, role, key, kind, len(self.columns)))
-            self.columns[name] = dict(role=role, key=key, kind=kind, position=len(self.columns))
+            self.con.execute("INSERT INTO columns (name, role, key, kind, position, unit, "
+                             "description) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                             (name, role, key, kind, len(self.columns), unit, text))
+            self.columns[name] = dict(role=role, key=key, kind=kind, position=len(self.columns),
+                                      unit=unit)
             self.by_key[(role, key)] = name
         else:
+            if self.columns[name]["unit"] is None and key in self.units:
+                unit, text = self._unit(key)  # known now (a store resumed by a newer rodmag)
+                self.con.execute("UPDATE columns SET unit = ?, description = ? WHERE "
+                                 "name = ?", (unit, text, name))
+                self.columns[name]["unit"] = unit
             old = self.columns[name]["kind"]
             new = _merge_kind(old, kind)
             if new != old:
                 self.con.execute("UPDATE columns SET kind = ? WHERE name = ?", (new, name))
                 self.columns[name]["kind"] = new
         return name
+
+    def _unit(self, key: str) -> tuple:
+        """(unit, description) of an evaluator column; (None, None) when not given."""
+        got = self.units.get(key)
+        if got is None:
+            return None, None
+        unit, text = (got, "") if isinstance(got, str) else tuple(got)[:2]
+        return str(unit), str(text)
 
     def write(self, did: str, seq: int, point: Mapping, record: Mapping) -> None:
         """INSERT OR REPLACE one design and commit."""
@@ -913,7 +968,8 @@ def _to_dataframe(path) -> "pandas.DataFrame":  # noqa: F821
     con = _open_read_only(path)
     try:
         df = pd.read_sql_query("SELECT * FROM designs ORDER BY seq, id", con)
-        cols = con.execute("SELECT name, role, kind FROM columns ORDER BY position").fetchall()
+        cols = con.execute("SELECT name, role, kind FROM columns WHERE role != 'bookkeeping' "
+                           "ORDER BY position").fetchall()
     except sqlite3.DatabaseError as exc:
         raise _not_a_store(path, f"sqlite: {exc}") from None
     finally:
@@ -980,25 +1036,80 @@ class SweepResult:
         """Every row of the store as a pandas DataFrame (ordered by ``seq``)."""
         return _to_dataframe(self.store)
 
+    def column_units(self) -> dict:
+        """``{column: {"unit", "description", "role"}}`` from the store's ``columns`` table
+        (unit "" is dimensionless; None: the evaluator did not say)."""
+        return read_column_units(self.store)
+
+    def _units_document(self, df) -> dict:
+        units = self.column_units()
+        return {"format": "rodmag-sweep-units", "version": 1, "evaluator": self.evaluator,
+                "columns": {c: units.get(c, {"unit": None, "description": None,
+                                             "role": None}) for c in df.columns}}
+
     def to_csv(self, path, **kwargs) -> Path:
-        """Write the table to CSV (lists as JSON text); returns the path."""
+        """Write the table to CSV (lists as JSON text) and the units of its columns to the
+        sidecar ``NAME.units.json`` (module docstring); returns the CSV path."""
         df = self.to_dataframe()
         for c in df.columns:
             if df[c].map(lambda v: isinstance(v, list)).any():
                 df[c] = df[c].map(lambda v: json.dumps(v) if isinstance(v, list) else v)
         df.to_csv(path, index=False, **kwargs)
-        return Path(path)
+        path = Path(path)
+        units_sidecar(path).write_text(json.dumps(self._units_document(df), indent=1) + "\n",
+                                       encoding="utf-8")
+        return path
 
     def to_parquet(self, path, **kwargs) -> Path:
-        """Write the table to Parquet (pyarrow); returns the path."""
-        _optional("pyarrow", "sweep")
-        self.to_dataframe().to_parquet(path, index=False, **kwargs)
+        """Write the table to Parquet (pyarrow) with each column's unit and description as
+        field metadata and the units table as schema metadata ``rodmag``; returns the path."""
+        pa = _optional("pyarrow", "sweep")
+        import pyarrow.parquet as pq
+
+        df = self.to_dataframe()
+        doc = self._units_document(df)
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        fields = []
+        for f in table.schema:
+            info = doc["columns"].get(f.name, {})
+            meta = {k.encode(): str(info[k]).encode() for k in ("unit", "description", "role")
+                    if info.get(k) is not None}
+            fields.append(f.with_metadata({**(f.metadata or {}), **meta}))
+        schema = pa.schema(fields, metadata={**(table.schema.metadata or {}),
+                                             b"rodmag": json.dumps(doc).encode()})
+        pq.write_table(table.cast(schema), path, **kwargs)
         return Path(path)
 
     def summary(self) -> str:
         return (f"{self.n_points} designs in {self.store}: {self.n_ok} ok, {self.n_failed} "
                 f"failed, {self.n_invalid} invalid ({self.n_computed} computed now, "
                 f"{self.n_skipped} found in the store) in {self.wall_time:.1f} s")
+
+
+def units_sidecar(csv_path) -> Path:
+    """The units file written beside a CSV export: ``map.csv`` -> ``map.units.json``."""
+    return Path(csv_path).with_suffix(".units.json")
+
+
+def read_column_units(store) -> dict:
+    """``{column: {"unit", "description", "role"}}`` of a store (see :class:`_Store`)."""
+    path = Path(store)
+    con = _open_read_only(path)
+    try:
+        have = {r[1] for r in con.execute("PRAGMA table_info(columns)")}
+        if "unit" not in have:  # a store written before units were kept
+            rows = [(n, r, None, None) for n, r in
+                    con.execute("SELECT name, role FROM columns").fetchall()]
+        else:
+            rows = con.execute("SELECT name, role, unit, description FROM columns").fetchall()
+    except sqlite3.DatabaseError as exc:
+        raise _not_a_store(path, f"sqlite: {exc}") from None
+    finally:
+        con.close()
+    out = {n: {"unit": u, "description": d, "role": r} for n, r, u, d in rows}
+    for n, (u, d) in BOOKKEEPING_UNITS.items():
+        out.setdefault(n, {"unit": u, "description": d, "role": "bookkeeping"})
+    return out
 
 
 def read_store(store) -> SweepResult:
@@ -1171,6 +1282,7 @@ def sweep(
         ids.setdefault(design_id(p), (seq, p))
 
     db = _Store(store)
+    db.units = getattr(fn, "units", None) or {}
     try:
         if not resume and db.count():  # refused before anything is written
             raise ValueError(f"the store {str(db.path)!r} already holds {db.count()} "
@@ -1207,7 +1319,7 @@ def sweep(
                 if rec["status"] == "ok" and missing:
                     rec["status"] = "failed"
                     rec["error"] = (f"the evaluator did not return the outputs {missing}")
-            db.write(did, seq, p, rec)
+            db.write(did, seq, full_inputs(fn, p), rec)
             counts[rec["status"]] += 1
             bar.set_postfix(ok=counts["ok"], failed=counts["failed"],
                             invalid=counts["invalid"], refresh=False)
@@ -1233,6 +1345,21 @@ def sweep(
     finally:
         db.release()
         db.close()
+
+
+def full_inputs(fn, point: Mapping) -> dict:
+    """Every input of a design as the evaluator used it (see "Inputs recorded" in the module
+    docstring): ``fn.resolve(point)``, else ``fn.defaults`` under the point, else the point.
+    A point that ``resolve`` refuses keeps the defaults merged under it."""
+    point = dict(point)
+    defaults = getattr(fn, "defaults", None) or {}
+    resolve = getattr(fn, "resolve", None)
+    if resolve is not None:
+        try:
+            return {**point, **dict(resolve(dict(point)))}
+        except Exception:  # noqa: BLE001 - an invalid point is recorded as given (+ defaults)
+            pass
+    return {**dict(defaults), **point}
 
 
 def _crash_record(message: str) -> dict:

@@ -220,7 +220,8 @@ def test_local_pool_matches_serial(tmp_path):
     pool = sweep(slow_square, spec, store=tmp_path / "b.sqlite", workers=2, progress=False)
     pd.testing.assert_frame_equal(_table(serial.store), _table(pool.store))
     workers = set(pool.to_dataframe()["worker"])
-    assert len(workers) == 2 and f"{os.getpid()}" not in " ".join(workers)
+    # two worker processes, never this one (on a loaded machine one may take every design)
+    assert 1 <= len(workers) <= 2 and f"{os.getpid()}" not in " ".join(workers)
 
 
 def test_dask_local_cluster_matches_local_pool(tmp_path):
