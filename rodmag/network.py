@@ -572,9 +572,13 @@ class Network:
         solve is identical bit for bit. Returns the path.
         """
         import json
+        import re
 
         path = Path(path)
         text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
+        # innermost lists (vectors, triad rows, id lists) on one line each
+        text = re.sub(r"\[([^\[\]{}\"]*)\]", lambda m: "[" + " ".join(m.group(1).split()) + "]",
+                      text)
         path.write_text(text + "\n", encoding="utf-8")
         return path
 
