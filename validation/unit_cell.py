@@ -38,6 +38,13 @@ Measured quantities
 
 Converged continuum reference: :func:`continuum_reference` solves a sequence of element sizes
 and Richardson-extrapolates every measured value (``validation.convergence``).
+
+Fillets. The re-entrant corners of the solid are stress singularities: with sharp corners
+(``fillet_radius=0``, the solid of ``lattices.lattice_polygon`` itself) the displacements
+converge at order ~1 and, at 20 % strain, the elements at the corners of fine meshes invert.
+A fillet of radius r gives order 2.5-3, but r is a geometric parameter with a first-order
+effect on stocky cells (S4, t = 1 mm, extrapolated: right-edge u_x 1.557 mm sharp, 1.439 mm
+with r = 0.1 t, i.e. -7.6 %; top-edge u_y -4.1 %), so the rod reference must use the same r.
 """
 
 from __future__ import annotations

@@ -179,8 +179,8 @@ def test_small_load_converges_at_the_roundoff_floor():
     c_ref = ref.displacement[tip, 2].mean() / 1e-6
     assert c_small == pytest.approx(c_ref, rel=1e-5)
     # the floor is far below the load and far above the tolerance that could not be met
-    floor = 10.0 * problem.roundoff_force(res.displacement)
-    assert 1e-6 * 5e-13 < floor < 0.1 * 5e-13
+    floor = SolverOptions().roundoff_factor * problem.roundoff_force(res.displacement)
+    assert 1e-6 * 5e-13 < floor < 5e-13
     # without the floor (and with the stagnation rule off) the same case fails
     _, _, stuck = _small_load_cantilever(1e-12, roundoff_factor=0.0, stagnation_rtol=0.0,
                                          max_iterations=6, max_cuts=1)
@@ -198,9 +198,22 @@ def test_roundoff_floor_does_not_accept_unconverged_states():
     _, _, bad = _small_load_cantilever(1e-3, max_iterations=3, max_cuts=0)
     assert not bad.converged
     assert "round-off floor" in bad.message
-    # the floor is a rounding-noise level: ~1e-11 of the load's residual for a 1e-3 N load
+    # the floor is a rounding-noise level: ~1e-9 of the load for a 1e-3 N load (10 % deflection)
     _, problem, ok = _small_load_cantilever(1e-3)
     assert ok.converged
-    assert problem.roundoff_force(ok.displacement) < 1e-10 * 1e-3
+    assert problem.roundoff_force(ok.displacement) < 1e-8 * 1e-3
     with pytest.raises(ValueError, match="roundoff_factor"):
         SolverOptions(roundoff_factor=-1.0)
+
+
+def test_predictor_option():
+    with pytest.raises(ValueError, match="predictor"):
+        SolverOptions(predictor="quadratic")
+    # both predictors reach the same equilibrium
+    kwargs = dict(length=15e-3, width=5e-3, thickness=1.5e-3, shear_modulus=3e5,
+                  bulk_modulus=3e8, magnetization=(1e5, 0, 0), field=(0, 0, 0.02),
+                  divisions=(4, 1, 1), steps=4)
+    a = solve_cantilever(**kwargs, options={"predictor": "secant"})
+    b = solve_cantilever(**kwargs, options={"predictor": "constant"})
+    assert a.converged and b.converged
+    assert a.tip_rotation == pytest.approx(b.tip_rotation, rel=1e-8)

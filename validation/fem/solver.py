@@ -23,19 +23,29 @@ stagnation_rtol       1e-6     stagnation: also converged when ||r_free|| <= thi
 roundoff_factor       10       round-off floor: also converged, after at least one Newton
                                correction, when ||r_free|| <= roundoff_factor * eps * noise
                                (see below); 0 disables the floor
+predictor             "secant" start of each increment: "secant" extrapolates the last converged
+                               increment, "constant" keeps the last state (both then impose the
+                               prescribed displacements of the new load factor)
 formulation           "mixed"  element formulation ("mixed" Q2/P1-disc or Q1/P0, "displacement")
 ====================  =======  =================================================================
 
-The force scale of an increment is max(||r_free|| at its first iteration, ||lambda f_mag||,
-||lambda f_ext||), f_mag being the magnetic nodal forces (constant in u for a uniform field).
+The force scale of an increment is max(||r_free|| and ||r_constrained|| (the reactions) at its
+first iteration, ||lambda f_mag||, ||lambda f_ext||), f_mag being the magnetic nodal forces
+(constant in u for a uniform field); the reactions keep the scale of a displacement-driven
+increment when the (secant) predictor makes its first free residual small.
 
 Round-off floor.  A relative tolerance on a tiny load (a residual of 1e-22 N) can be below what
 double precision resolves, and Newton then stalls at the rounding noise of the internal forces
-and cuts its step until it gives up.  That noise has two parts: the isochoric stress
-mu J^-2/3 (F - I1/3 F^-T) is a difference of O(mu) terms whatever the strain, and every nodal
-force is a sum of element contributions of the size of the stress times the element area.  So
+and cuts its step until it gives up.  That noise has three parts: the isochoric stress
+mu J^-2/3 (F - I1/3 F^-T) is a difference of O(mu) terms whatever the strain; J - 1, computed
+without cancellation for small displacement gradients, carries an error eps |grad u| once the
+gradient is O(1) (a large rotation), times K; and every nodal force is a sum of element
+contributions of the size of the stress times the element area.  So
 
-    noise = mu ||g_free|| + ||(r_e)_e||,   g_(3a+i) = sum_e int_e |grad_X N_a| dV  (m^2),
+    noise = (mu + K min(1, |grad u|)) ||g_free|| + ||(r_e)_e||,
+    g_(3a+i) = sum_e int_e |grad_X N_a| dV  (m^2),
+
+|grad u| being estimated as max_e (range of u over element e) / (smallest extent of e),
 
 ||(r_e)_e|| = sqrt(sum_e |r_e|^2) being the norm of all element residual vectors at the current
 state (N), and ``FEMProblem.roundoff_force(u)`` = eps * noise (eps = 2.2e-16).  The floor is
@@ -58,7 +68,11 @@ from .material import NeoHookeanMagnet
 from .mesh import HexMesh
 from .shape import reference_hex
 
-__all__ = ["SolverOptions", "FEMResult", "FEMProblem", "solve_static", "AssemblyError"]
+__all__ = ["SolverOptions", "FEMResult", "FEMProblem", "solve_static", "AssemblyError",
+           "PREDICTORS"]
+
+#: increment predictors of the load stepping (see the options table)
+PREDICTORS = ("secant", "constant")
 
 
 def _solve_linear(K, rhs):
@@ -119,6 +133,7 @@ class SolverOptions:
     divergence_factor: float = 1e8
     stagnation_rtol: float = 1e-6
     roundoff_factor: float = 10.0
+    predictor: str = "secant"
     formulation: str = "mixed"
 
     def __post_init__(self) -> None:
@@ -140,6 +155,8 @@ class SolverOptions:
             raise ValueError(f"growth must be >= 1, got {self.growth!r}")
         if not self.divergence_factor > 1:
             raise ValueError(f"divergence_factor must be > 1, got {self.divergence_factor!r}")
+        if self.predictor not in PREDICTORS:
+            raise ValueError(f"predictor must be one of {PREDICTORS}, got {self.predictor!r}")
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}")
 
@@ -251,19 +268,24 @@ class FEMProblem:
         self._p_hat = np.zeros((ne, n_p))  # condensed pressure per element, Pa
         self._unit_stress_force = _unit_stress_force_norm(mesh, self.reference, ~is_c)  # m^2
         self._contribution_norm = 0.0  # ||(r_e)_e|| of the last assembly, N
+        X = mesh.nodes[mesh.elements]
+        self._element_width = np.ptp(X, axis=1).min(axis=1)  # (ne,) m, smallest extent
 
     def roundoff_force(self, displacement, load_factor: float = 1.0, pressure=None) -> float:
-        """Rounding noise of the free residual at a state, N: eps (mu ||g_free|| + ||(r_e)_e||).
+        """Rounding noise of the free residual at a state, N:
+        eps ((mu + K min(1, |grad u|)) ||g_free|| + ||(r_e)_e||).
 
         See the module docstring; the Newton floor is SolverOptions.roundoff_factor times this.
         """
         self.assemble(displacement, load_factor, False, pressure)
-        return self._roundoff_force()
+        return self._roundoff_force(displacement)
 
-    def _roundoff_force(self) -> float:
+    def _roundoff_force(self, displacement) -> float:
         eps = np.finfo(np.float64).eps
-        return float(eps * (self.material.shear_modulus * self._unit_stress_force
-                            + self._contribution_norm))
+        u = np.asarray(displacement)[self.mesh.elements]  # (ne, nl, 3)
+        gradient = float(min(1.0, np.max(np.ptp(u, axis=1).max(axis=1) / self._element_width)))
+        stress = self.material.shear_modulus + self.material.bulk_modulus * gradient
+        return float(eps * (stress * self._unit_stress_force + self._contribution_norm))
 
     @property
     def n_dofs(self) -> int:
@@ -352,23 +374,24 @@ class FEMProblem:
                 _, r, K = self.assemble(u, load_factor, True, pressure)
             except AssemblyError as exc:
                 return False, it, hist, f"assembly failed at iteration {it}: {exc}"
+            reaction = float(np.linalg.norm(r[c])) if it == 0 else 0.0
             r[c] = 0.0
             nr = float(np.linalg.norm(r))
             if not np.isfinite(nr):
                 return False, it, hist, f"non-finite residual at iteration {it}"
             hist.append(nr)
             if it == 0:
-                scale = max(scale, nr)
+                scale = max(scale, nr, reaction)
             done = nr <= max(options.residual_rtol * scale, options.residual_atol)
             stalled = it >= 2 and nr <= options.stagnation_rtol * scale and nr > 0.1 * hist[-2]
-            roundoff = it >= 1 and nr <= options.roundoff_factor * self._roundoff_force()
+            roundoff = it >= 1 and nr <= options.roundoff_factor * self._roundoff_force(u)
             if done or stalled or roundoff:
                 if pressure is not None:
                     pressure[:] = self._p_hat
                 return True, it, hist, ("converged" if done else
                                         "converged (residual at its round-off floor)")
             if it == options.max_iterations:
-                floor = options.roundoff_factor * self._roundoff_force()
+                floor = options.roundoff_factor * self._roundoff_force(u)
                 return False, it, hist, (f"no convergence in {options.max_iterations} iterations "
                                          f"(residual {nr:.3e} N, tolerance "
                                          f"{options.residual_rtol * scale:.3e} N, round-off "
@@ -416,13 +439,18 @@ class FEMProblem:
         if f_unit == 0.0 and not np.any(cv):
             return self._result(True, 1.0, u, (1.0,), (0,), ((0.0,),), 0,
                                 "no load: the reference state is the solution")
+        u_prev, lam_prev = None, 0.0
         while lam < 1.0:
             lam_new = 1.0 if lam + dlam > 1.0 - 1e-12 else lam + dlam
             u_try = u.copy()
+            if options.predictor == "secant" and u_prev is not None:
+                # linear extrapolation of the last converged increment (then the exact BCs)
+                u_try += (lam_new - lam) / (lam - lam_prev) * (u - u_prev)
             u_try.reshape(-1)[c] = lam_new * cv
             p_try = None if p is None else p.copy()
             ok, it, hist, msg = self._newton(u_try, p_try, lam_new, options, lam_new * f_unit)
             if ok:
+                u_prev, lam_prev = u, lam
                 u, p, lam = u_try, p_try, lam_new
                 lams.append(lam)
                 its.append(it)
