@@ -26,9 +26,18 @@ from pathlib import Path
 __all__ = ["ENGINE_MODULES", "CacheState", "kernel_cache_state", "warm_up",
            "NOTICE_SECONDS"]
 
-#: The engine modules whose numba kernels a solve uses.
+#: The engine modules always inspected; every other loaded ``rodmag.*`` engine module
+#: (not ``rodmag.app``) is inspected too, so a new kernel module is never missed.
 ENGINE_MODULES = ("rodmag.so3", "rodmag._linalg", "rodmag.element", "rodmag.assembly",
-                  "rodmag.system")
+                  "rodmag.system", "rodmag.linsolve")
+
+
+def _engine_modules() -> list[str]:
+    import rodmag  # noqa: F401 - loads the engine modules
+
+    loaded = [m for m in list(sys.modules) if m.startswith("rodmag.")
+              and not m.startswith("rodmag.app")]
+    return sorted(set(ENGINE_MODULES) | set(loaded))
 
 #: A warm-up longer than this (s) is reported on stderr even when the cache looked warm.
 NOTICE_SECONDS = 1.0
@@ -64,8 +73,11 @@ def _dispatchers():
 
     from numba.core.registry import CPUDispatcher
 
-    for name in ENGINE_MODULES:
-        mod = importlib.import_module(name)
+    for name in _engine_modules():
+        try:
+            mod = importlib.import_module(name)
+        except ImportError:  # pragma: no cover - a module the engine no longer has
+            continue
         for obj in vars(mod).values():
             if isinstance(obj, CPUDispatcher) and obj.__module__ == name and obj._cache:
                 yield mod, obj
