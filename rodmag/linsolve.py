@@ -202,6 +202,7 @@ class _Symbolic:
         self.Ap = np.zeros(n + 1, np.int64)
         np.cumsum(np.bincount(pc[sel], minlength=n), out=self.Ap[1:])
         self.diag_pos = np.flatnonzero(rows == cols)
+        self.rows = rows
         self.parent, self.Lp = _ldl_symbolic(n, self.Ap, self.Ai)
         self.nnz_L = int(self.Lp[-1])
 
@@ -226,7 +227,8 @@ class LDLFactor:
         self.D = D
         self.negative_pivots = int(np.count_nonzero(D < 0.0))
         self._fallback = None
-        self._Knorm = float(np.abs(K).sum(axis=1).max()) if K.nnz else 0.0
+        self._Knorm = (float(np.bincount(sym.rows, weights=np.abs(K.data)).max())
+                       if K.nnz else 0.0)
 
     def _superlu(self):
         if self._fallback is None:
@@ -281,7 +283,8 @@ def _symbolic(K) -> _Symbolic:
 
 def _ldl(K):
     """LDLFactor of a symmetric CSR K, or None when a pivot vanished."""
-    if not sp.isspmatrix_csr(K) or not K.has_sorted_indices:
+    if getattr(K, "_rodmag_pattern", None) is None and not (
+            sp.isspmatrix_csr(K) and K.has_canonical_format):
         K = sp.csr_matrix(K)
         K.sum_duplicates()
         K.sort_indices()
