@@ -351,7 +351,10 @@ def run_case(path_or_dict, out_dir, *, force: bool = False,
     spec = load_case(path_or_dict, max_memory)
     cfg = spec.config
     out = check_output_folder(out_dir, force)
-    spec.cell()  # geometry errors before the folder is made
+    spec.cell()  # geometry, material, solver and magnetization errors before the folder is made
+    spec.material()
+    spec.options()
+    spec.magnetization()
     stage(STAGES[0])
     if warm is not None:
         warm()

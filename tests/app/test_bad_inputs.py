@@ -171,8 +171,12 @@ SWEEP_CORPUS = [
 ]
 
 
+#: the first-run notices of rodmag.app.warmup (informational, printed once per cold cache)
+_NOTICES = ("compiling kernels (first run only)", "kernels compiled in ", "kernels loaded in ")
+
+
 def _one_line(err: str) -> str:
-    lines = [ln for ln in err.splitlines() if ln.strip()]
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith(_NOTICES)]
     assert len(lines) == 1, f"expected one line on stderr, got {err!r}"
     assert "Traceback" not in err
     return lines[0]
