@@ -30,7 +30,7 @@ from markdown_it import MarkdownIt
 import lattices
 
 from . import cylinder as cy
-from . import discretisation, joints, s7
+from . import discretisation, joints, s4_continuum, s7
 from . import planar as pl
 from . import unit_cell as uc
 from .paper import PAPER, PAPER_S3, PAPER_S6
@@ -185,6 +185,49 @@ def _joints_section(rep: _Report, quick: bool):
                             f"within {label} (S1, S4, alpha 70, hexagonal)",
                             f"{100 * r['max_error']:.2f} %", f"{100 * r['tolerance']:g} %",
                             "met" if r["met"] else "missed"))
+
+
+# ---------------------------------------------------------------------------- S4 continuum
+def _s4_continuum_section(rep: _Report, quick: bool):
+    rep.add("## S4 re-answered by the continuum", "",
+            "The paper's whole 6 x 6 array (rollers left and bottom, its magnetization, B = 0.04 T "
+            "along +y, depth 1 mm) with the body-fitted continuum (`validation.s4_continuum`; "
+            "the array runs are cached in `validation/data/s4_continuum.json` with their inputs "
+            "and code commit, and are recomputed only on request: each takes minutes to an hour "
+            "here). Continuum values on the finest array mesh, their error-corrected value and "
+            "the signed error of the finest value (from three nested array meshes where they "
+            "were affordable, else from the S4 unit cell's convergence at the same t and h); "
+            "beside them the rod network at 8 elements per strut, plain and with the default "
+            "joint model, and the paper.", "")
+    study = s4_continuum.s4_continuum_study(recompute=False)
+    mm = 1e3
+    models = sorted({k for r in study.rows for k in r.rod})
+    rows = []
+    for r in study.rows:
+        rod = [f"{r.rod[m]['right_ux'] * mm:.3f} / {r.rod[m]['top_uy'] * mm:.3f} "
+               f"({_pct(_rel(r.rod[m]['right_ux'], r.right_ux_extrapolated))} / "
+               f"{_pct(_rel(r.rod[m]['top_uy'], r.top_uy_extrapolated))})"
+               if m in r.rod else "-" for m in models]
+        rows.append((f"{r.t * mm:.3f}", f"{r.element_size * mm:.3g}", r.n_dofs,
+                     f"{r.right_ux * mm:.3f} -> {r.right_ux_extrapolated * mm:.3f} "
+                     f"({100 * r.right_ux_error:+.1f} %)",
+                     f"{r.top_uy * mm:.3f} -> {r.top_uy_extrapolated * mm:.3f} "
+                     f"({100 * r.top_uy_error:+.1f} %)", r.error_kind, *rod,
+                     f"{study.paper_right_ux * mm:.2f} / {study.paper_top_uy * mm:.2f}"))
+    rep.add(*_table(["t (mm)", "h (mm)", "DOFs", "continuum right u_x (mm)",
+                     "continuum top u_y (mm)", "error from", *[f"rod {m} (mm, vs continuum)"
+                                                             for m in models],
+                     "paper (mm)"], rows))
+    rep.add(study.match.get("message", ""), "")
+    worst = {m: max(abs(_rel(r.rod[m]["right_ux"], r.right_ux_extrapolated)) for r in study.rows
+                    if m in r.rod) for m in models}
+    for m, w in worst.items():
+        rep.note_difference(f"S4 array, rod ({m}) vs continuum, right u_x", w, "joints")
+    default = lattices.DEFAULT_JOINT_MODEL
+    if default in worst:
+        rep.targets.append((f"S4 6 x 6 array: rod ({default} joints) vs the continuum, right u_x, "
+                            "t = 1 to 2 mm (largest)", f"{100 * worst[default]:.1f} %", "5 %",
+                            "met" if worst[default] <= 0.05 else "missed"))
 
 
 # ---------------------------------------------------------------------------- S7
@@ -694,20 +737,31 @@ class ValidationReport:
         return not self.failures
 
 
-def run_validation(out_dir, quick: bool = False) -> ValidationReport:
+#: The report's sections, in order: (title, function of (report, quick)).
+SECTIONS = (
+    ("S7 cantilevers", "_s7_section"),
+    ("Mesh convergence", "_convergence_section"),
+    ("Unit cell", "_unit_cell_section"),
+    ("Discretisation", "_discretisation_section"),
+    ("Joint models", "_joints_section"),
+    ("S4 by the continuum", "_s4_continuum_section"),
+    ("Paper's studies", "_paper_section"),
+)
+
+
+def run_validation(out_dir, quick: bool = False, progress=None) -> ValidationReport:
     """Run every validation study and write ``out_dir/report.md`` and ``out_dir/report.html``
-    with PNG figures beside them."""
+    with PNG figures beside them. ``progress``: optional ``callback(section_title)`` called as
+    each of :data:`SECTIONS` begins (the CLI draws a progress bar with it)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     rep = _Report(out)
     body = _Report(out)
-    body.section("S7 cantilevers", _s7_section, quick)
-    body.section("Mesh convergence", _convergence_section, quick)
-    body.section("Unit cell", _unit_cell_section, quick)
-    body.section("Discretisation", _discretisation_section, quick)
-    body.section("Joint models", _joints_section, quick)
-    body.section("Paper's studies", _paper_section, quick)
+    for title, name in SECTIONS:
+        if progress is not None:
+            progress(title)
+        body.section(title, globals()[name], quick)
     targets_block = _targets(body)
     _discussion(body)
     total = time.perf_counter() - t0
