@@ -45,7 +45,10 @@ Error estimates (``S4ContinuumRow.error_kind``), chosen by ``array_levels``:
 Linear solver: the FEM factorises with SciPy SuperLU (``validation.fem.solver``).  With
 ``linear_solver="pardiso"`` (or ``"auto"`` when ``pypardiso`` is importable) this module's
 solves use PARDISO instead -- optional; measured on the 4 x 4 array (82k DOFs, 2 loaded
-cores) it is no faster (factorisation 2.2 s either way), so SuperLU is the default.
+cores) it is no faster (factorisation 2.2 s either way), so SuperLU is the default of
+:func:`s4_continuum`; but SuperLU runs out of memory on the arrays at h = t/2 (0.5-0.7 M DOFs),
+which were solved with PARDISO (16-20 min each on the loaded machine): the study's rows use
+``"auto"``.
 
 The heavy results are cached in ``validation/data/s4_continuum.json`` (inputs, code commit,
 timings); :func:`load_cache` reads them and ``s4_continuum_study(..., recompute=False)`` returns
@@ -535,7 +538,7 @@ def _relative(v, v0):
 
 def s4_continuum_row(t: float, *, element_size_factor: float = 1.0, array_levels: int = 1,
                      steps: int = 4, unit_cell: bool = True, rod: bool = True,
-                     rod_elements: int = 8, linear_solver: str = "superlu",
+                     rod_elements: int = 8, linear_solver: str = "auto",
                      reuse=None, log=None) -> S4ContinuumRow:
     """One strut width: the array at h = element_size_factor * t and its nested refinements
     h / 2^i, i < array_levels; the unit cell at the same t on h, h/2, h/4; the rod models.
