@@ -114,6 +114,9 @@ def _cmd_demo(args) -> int:
             bar.update(1)
             bar.clear()
             print_table(rows, ["quantity", "paper", "this model", "difference"])
+            print("why the difference: the paper gives neither the strut width t nor the planar "
+                  "field (0.04 T along +y is an assumption); the body-fitted continuum does not "
+                  "reproduce both of its numbers either. README, 'The paper's studies', S4.")
             print(f"wrote {png}")
         bar.set_postfix_str("cantilever", refresh=True)
         bar.clear()
