@@ -407,7 +407,8 @@ def _convergence_section(rep: _Report, quick: bool):
 def _unit_cell_section(rep: _Report, quick: bool):
     rep.add("## The unit cell: rod network against continuum (S1 and S4 cells)", "",
             "Same lattice geometry in both models (`lattices.tile(cell, 1, 1)`; the continuum "
-            "mesh voxelises `lattices.lattice_polygon`). Boundary conditions, the plane-stress "
+            "mesh is the body-fitted gmsh mesh of `lattices.lattice_polygon`, the voxel mesh "
+            "only a cross-check). Boundary conditions, the plane-stress "
             "choice through the depth and the measured quantities: `validation/unit_cell.py` "
             "(module docstring). Rod: 8 elements per strut; with and without rigid end zones "
             "(`rigid_end_length=\"joint\"`). Reference: the paper's S1 value nu = -1 at 20 %; "
@@ -629,9 +630,9 @@ EXPLANATIONS = {
         "between the two rod variants. A calibrated, shorter zone (or a joint flexibility) "
         "would close the gap; at t/l = 0.25 the rod model is at the edge of its validity."),
     "cell_slender": (
-        "Slender struts without rigid end zones: the residual is the joint size (t/l = 0.1) and "
-        "the voxel (staircase) description of the inclined struts in the continuum mesh, whose "
-        "discretisation error is shown in the convergence table."),
+        "Slender struts without rigid end zones: the residual is the joint material (t/l = 0.1), "
+        "which the plain network leaves out (see the joint models' section); the continuum's "
+        "own discretisation error is shown in the convergence table."),
     "cell_slender_rigid": (
         "Slender struts with rigid end zones: the zones are ~9 % of each strut's length and "
         "over-stiffen the joints; the difference is of the same order as the plain rod's."),
