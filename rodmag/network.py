@@ -44,8 +44,8 @@ RIGID_ZONE_FACTOR = 1.0e3
 def effective_shear_stiffness(CN: np.ndarray, CM: np.ndarray, L0: np.ndarray) -> np.ndarray:
     """C_N with MacNeal's residual bending flexibility on the shear terms (module docstring).
 
-    CN, CM (n_el, 3) = (EA, kGA_2, kGA_3), (GJ, EI_2, EI_3); L0 (n_el,) m. Returns a copy
-    with ``kGA_2 -> 1 / (1/kGA_2 + L0^2/(12 EI_3))`` and ``kGA_3 -> 1 / (1/kGA_3 + L0^2/(12 EI_2))``.
+    CN, CM (n_el, 3) = (EA, kGA_2, kGA_3), (GJ, EI_2, EI_3); L0 (n_el,) m. Returns a copy with
+    ``kGA_2 -> 1 / (1/kGA_2 + L0^2/(12 EI_3))``, ``kGA_3 -> 1 / (1/kGA_3 + L0^2/(12 EI_2))``.
     """
     out = np.array(CN, dtype=float, copy=True)
     L2 = np.asarray(L0, dtype=float) ** 2 / 12.0

@@ -77,11 +77,8 @@ def test_s6_answer_is_rotationally_symmetric(model, cyl6):
     assert res.converged
     m = cylinder_measures(res.positions, cyl6, sets["nodes"])
     assert m.mean_radius_change > 0 and m.axial_length_change > 0  # expands both ways
-    ids = sets["nodes"]
-    X = cyl6.nodes
     c, s = np.cos(2 * np.pi / 6), np.sin(2 * np.pi / 6)
     Q = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    XQ = X @ Q.T
     # every network node (lattice joints and rod-interior nodes) has a rotated partner
     Xn = net.reference_positions
     XnQ = Xn @ Q.T

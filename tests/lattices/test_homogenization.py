@@ -11,13 +11,13 @@ from validation.references import gibson_ashby_poisson_ratios
 MAT = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
 
 
-def gibson_ashby_nu(h, l, alpha):
+def gibson_ashby_nu(h, l, alpha):  # noqa: E741 (l: the paper's inclined rib length)
     """nu_yx of the slender-rib limit (validation.references, Gibson & Ashby 1997)."""
     return gibson_ashby_poisson_ratios(h, l, alpha)[0]
 
 
 @pytest.mark.parametrize("h, l, alpha_deg", [(6e-3, 4e-3, 60.0), (5e-3, 3e-3, 70.0)])
-def test_slender_limit_matches_gibson_ashby(h, l, alpha_deg):
+def test_slender_limit_matches_gibson_ashby(h, l, alpha_deg):  # noqa: E741
     cell = lt.ReEntrant(h=h, l=l, alpha=np.radians(alpha_deg), t=0.01 * l, depth=1e-3)
     hom = homogenize(cell, MAT, elements_per_strut=6)
     assert hom.converged
