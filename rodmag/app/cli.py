@@ -115,8 +115,9 @@ def _cmd_demo(args) -> int:
             bar.clear()
             print_table(rows, ["quantity", "paper", "this model", "difference"])
             print("why the difference: the paper gives neither the strut width t nor the planar "
-                  "field (0.04 T along +y is an assumption); the body-fitted continuum does not "
-                  "reproduce both of its numbers either. README, 'The paper's studies', S4.")
+                  "field (0.04 T along +y is an assumption, under which no t reproduces both of "
+                  "its numbers, in the rod or the continuum); B = 0.01 T with t = 0.9 mm "
+                  "reproduces both. README, 'The paper's studies', S4.")
             print(f"wrote {png}")
         bar.set_postfix_str("cantilever", refresh=True)
         bar.clear()
