@@ -42,7 +42,14 @@ from .magnetization import (
 )
 from .measures import CylinderMeasures, EdgeMeasures, cylinder_measures, edge_measures
 from .plot import plot_lattice
-from .problems import LatticeProblem, cylinder_problem, periodic_problem, planar_problem
+from .problems import (
+    LatticeProblem,
+    cylinder_problem,
+    mirror_cell_problem,
+    mirror_ribs,
+    periodic_problem,
+    planar_problem,
+)
 from .solid import export_stl, extrude, lattice_polygon, solid_mesh, strut_rectangles
 from .supports import ROLLER_VARIANTS
 from .tiling import BOUNDARY_NAMES, PLACEMENTS, LatticeGeometry, honeycomb_counts, tile
@@ -60,7 +67,7 @@ __all__ = [
     "CylinderGeometry", "cylinder", "wrap",
     # networks and rod problems
     "build_network", "build_cylinder_network", "rigid_end_lengths",
-    "DEFAULT_JOINT_MODEL", "JOINT_MODELS",
+    "DEFAULT_JOINT_MODEL", "JOINT_MODELS", "mirror_cell_problem", "mirror_ribs",
     "LatticeProblem", "planar_problem", "cylinder_problem", "periodic_problem", "ROLLER_VARIANTS",
     "DEFAULT_JOINT_MODEL", "JOINT_MODELS",
     # measures

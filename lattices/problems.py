@@ -10,6 +10,8 @@ and the homogenisation builds its problems here:
   (``top_strain`` of the height; with symmetry rollers the platen face stays flat, ``rz = 0``).
 * :func:`cylinder_problem` -- a wrapped array, the bottom ring clamped, optionally the top ring
   moved along the axis (``axial_strain`` of the length).
+* :func:`mirror_cell_problem` -- one period between mirror planes, the rod counterpart of the
+  continuum unit cell (half-width ribs on the mirror rows, every node of them on a roller).
 * :func:`periodic_problem` -- a unit cell with periodic ties for a macroscopic displacement
   gradient ``H`` (the homogenisation, seed Eqs. 9-12).
 
@@ -27,14 +29,15 @@ import numpy as np
 
 import rodmag as rm
 
-from . import supports
+from . import joints, supports
 from .build import build_cylinder_network, build_network
 from .cylinder import CylinderGeometry
+from .magnetization import evaluate_magnetization
 from .measures import CylinderMeasures, EdgeMeasures, cylinder_measures, edge_measures
 from .tiling import BOUNDARY_NAMES, LatticeGeometry, tile
 
 __all__ = ["LatticeProblem", "PeriodicCell", "planar_problem", "cylinder_problem",
-           "periodic_problem", "as_field"]
+           "mirror_cell_problem", "mirror_ribs", "periodic_problem", "as_field"]
 
 
 def as_field(value) -> rm.Field | None:
@@ -189,6 +192,72 @@ def cylinder_problem(
         supports.platen(net, sets["top_ring"], "z", axial_strain * geometry.length)
     params = dict(kind="cylinder", elements_per_strut=elements_per_strut,
                   axial_strain=axial_strain, joint_model=joint_model)
+    return LatticeProblem(net, as_field(field), geometry, MappingProxyType(sets),
+                          MappingProxyType(params))
+
+
+def mirror_ribs(geometry: LatticeGeometry, *, top: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the horizontal ribs on the mirror rows: (on y = 0, on y = H if ``top``)."""
+    y = geometry.nodes[:, 1]
+    tol = geometry.cell.tolerance
+    horiz = geometry.rib_kinds == "horizontal"
+
+    def on(v):
+        return np.flatnonzero(horiz & np.all(np.abs(y[geometry.ribs] - v) <= tol, axis=1))
+
+    return on(0.0), (on(geometry.height) if top else np.zeros(0, dtype=np.int64))
+
+
+def mirror_cell_problem(
+    geometry: LatticeGeometry,
+    material: rm.Material,
+    *,
+    elements_per_strut: int = 8,
+    magnetization=None,
+    field=None,
+    top_strain=None,
+    joint_model: str | None = None,
+) -> LatticeProblem:
+    """One period of a planar lattice between mirror planes: the rod counterpart of the
+    continuum unit cell of :mod:`validation.unit_cell`.
+
+    The horizontal ribs on the bottom row (and, with ``top_strain``, on the top row) lie on
+    mirror lines: they carry half the strut width and every node of them is on a symmetry
+    roller (bottom: ``u_y = 0``; top: ``u_y = top_strain * height``; both ``rz = 0``). The cut
+    stub ends on the left side are on a symmetry roller (``u_x = 0, rz = 0``); every node stays
+    in the plane. Joints follow ``joint_model`` (:mod:`lattices.joints`; None: the default).
+    ``node_sets`` has the boundary sides, ``nodes`` and ``top_ribs`` (the network ids of every
+    node of the top mirror ribs, empty without ``top_strain``).
+    """
+    if not isinstance(geometry, LatticeGeometry):
+        raise TypeError(f"geometry must be a LatticeGeometry, got {type(geometry).__name__}")
+    top_strain = _strain("top_strain", top_strain)
+    model = joints.check_joint_model(
+        joints.DEFAULT_JOINT_MODEL if joint_model is None else joint_model)
+    M = evaluate_magnetization(geometry, magnetization)
+    pieces = joints.rib_pieces(geometry, model)
+    bottom, top = mirror_ribs(geometry, top=top_strain is not None)
+    net = rm.Network()
+    ids = np.array([net.add_node(p) for p in geometry.nodes_3d], dtype=np.int64)
+    rib_nodes = []
+    for k, (a, b) in enumerate(geometry.ribs):
+        mirror = k in bottom or k in top
+        rods = joints.add_rib(net, int(ids[a]), int(ids[b]), pieces[k], material=material,
+                              depth=geometry.cell.depth, elements=elements_per_strut,
+                              magnetization=M[k], width_scale=0.5 if mirror else 1.0)
+        rib_nodes.append(sorted({int(n) for r in rods for n in r.nodes}))
+    supports.constrain_in_plane(net)
+    supports.roller(net, ids[geometry.boundary["left"]], "x", "symmetry")
+    bottom_nodes = sorted({n for k in bottom for n in rib_nodes[k]})
+    top_nodes = np.array(sorted({n for k in top for n in rib_nodes[k]}), dtype=np.int64)
+    supports.roller(net, bottom_nodes, "y", "symmetry")
+    if top_strain is not None:
+        supports.platen(net, top_nodes, "y", top_strain * geometry.height, fix_rotation="rz")
+    sets = {name: ids[geometry.boundary[name]] for name in BOUNDARY_NAMES}
+    sets["nodes"] = ids
+    sets["top_ribs"] = top_nodes
+    params = dict(kind="mirror_cell", elements_per_strut=elements_per_strut,
+                  top_strain=top_strain, joint_model=model)
     return LatticeProblem(net, as_field(field), geometry, MappingProxyType(sets),
                           MappingProxyType(params))
 

@@ -50,7 +50,6 @@ from .fem import Dirichlet, FEMProblem, NeoHookeanMagnet, SolverOptions
 from .fem.cantilever import face_kinematics
 from .unit_cell import (
     UnitCellParameters,
-    _symmetry_ribs,
     fem_mesh,
     fem_unit_cell,
     unit_cell_geometry,
@@ -301,33 +300,13 @@ def rod_network(case, t_over_l: float, joint_model: str, *, elements: int = 8, p
     c = _case(case)
     params = case_parameters(c, t_over_l, point)
     geo = unit_cell_geometry(params)
-    mat = rm.Material(params.shear_modulus, params.bulk_modulus)
-    mag = lt.evaluate_magnetization(geo, lt.paper_pattern() if c.kind == "magnetic" else None)
-    pieces = lj.rib_pieces(geo, lj.check_joint_model(joint_model))
-    bottom, top = _symmetry_ribs(geo, c.kind)
-    net = rm.Network()
-    ids = [net.add_node(p) for p in geo.nodes_3d]
-    rib_nodes = []
-    for k, (a, b) in enumerate(geo.ribs):
-        sym = k in bottom or k in top
-        rods = lj.add_rib(net, ids[a], ids[b], pieces[k], material=mat, depth=geo.cell.depth,
-                          elements=elements, magnetization=mag[k],
-                          width_scale=0.5 if sym else 1.0)
-        rib_nodes.append(sorted({int(n) for r in rods for n in r.nodes}))
-    for n in range(net.n_nodes):
-        net.fix(n, "z", "rx", "ry")
-    for n in geo.boundary["left"]:
-        net.fix(ids[n], "x", "rz")
-    H = geo.height
-    for k in bottom:
-        for n in rib_nodes[k]:
-            net.fix(n, "y", "rz")
-    for k in top:
-        for n in rib_nodes[k]:
-            net.prescribe(n, "y", params.strain * H)
-            net.fix(n, "rz")
-    top_nodes = np.array(sorted({n for k in top for n in rib_nodes[k]}), dtype=np.int64)
-    return net, geo, ids, params, top_nodes
+    prob = lt.mirror_cell_problem(
+        geo, rm.Material(params.shear_modulus, params.bulk_modulus), elements_per_strut=elements,
+        magnetization=lt.paper_pattern() if c.kind == "magnetic" else None,
+        top_strain=params.strain if c.kind == "mechanical" else None,
+        joint_model=lj.check_joint_model(joint_model))
+    ids = [int(n) for n in prob.node_sets["nodes"]]
+    return prob.network, geo, ids, params, np.asarray(prob.node_sets["top_ribs"])
 
 
 def rod_values(case, t_over_l: float, joint_model: str, *, elements: int = 8) -> dict:

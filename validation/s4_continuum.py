@@ -69,9 +69,7 @@ from pathlib import Path
 import numpy as np
 
 import lattices as lt
-import rodmag as rm
 from lattices import supports
-from lattices.measures import edge_measures
 
 from .convergence import richardson
 from .fem import (
@@ -84,7 +82,7 @@ from .fem import (
 )
 from .fem import solver as _fem_solver
 from .fem.gmsh_mesh import element_ribs
-from .paper import PAPER
+from .paper import PAPER, paper_material
 from .unit_cell import UnitCellParameters, continuum_reference
 from .unit_cell import _fem_measures as _unit_cell_measures
 
@@ -303,32 +301,21 @@ def s4_rod(t: float, joint_model: str | None = None, *, elements_per_strut: int 
 
     Returns {"joint_model", "right_ux" m, "top_uy" m, "converged", "message", "wall_time" s,
     "elements_per_strut"}."""
-    from .paper import paper_material
-    from .planar import s4_magnetic
-
     supports.check_choice("bottom", bottom, ("vertices", "mirror"))
-    if joint_model is None:
-        if bottom != "vertices":
-            raise ValueError("bottom='mirror' needs an explicit joint_model")
-        r = s4_magnetic(t, field=field, nx=nx, ny=ny, elements_per_strut=elements_per_strut,
-                        steps=steps)
-        return {"joint_model": "default", "right_ux": r.right_mean_ux, "top_uy": r.top_mean_uy,
-                "converged": bool(r.converged), "message": r.message,
-                "wall_time": float(r.wall_time), "elements_per_strut": elements_per_strut}
-    from lattices.build import build_network
-
+    if joint_model is None and bottom != "vertices":
+        raise ValueError("bottom='mirror' needs an explicit joint_model")
     geo = _geometry(t, nx, ny, 1.0e-3)
-    net, sets = build_network(geo, paper_material(), elements_per_strut,
-                              lt.paper_pattern(), joint_model=joint_model)
-    supports.constrain_in_plane(net)
-    for side in ("left", "bottom"):
-        supports.roller(net, sets[side], supports.ROLLER_SIDES[side], "symmetry")
+    prob = lt.planar_problem(geo, paper_material(), elements_per_strut=elements_per_strut,
+                             magnetization=lt.paper_pattern(), field=field,
+                             joint_model=joint_model)
     if bottom == "mirror":
-        y0 = np.flatnonzero(np.abs(net.reference_positions[:, 1]) <= geo.cell.tolerance)
-        supports.roller(net, y0, "y", "symmetry")
-    sol = rm.solve(net, rm.UniformField(field), steps=steps)
-    m = edge_measures(sol.displacements, sets)
-    return {"joint_model": joint_model, "right_ux": m.right_mean_ux, "top_uy": m.top_mean_uy,
+        y0 = np.flatnonzero(np.abs(prob.network.reference_positions[:, 1])
+                            <= geo.cell.tolerance)
+        supports.roller(prob.network, y0, "y", "symmetry")
+    sol = prob.solve(steps=steps)
+    m = prob.measure(sol.positions)
+    return {"joint_model": "default" if joint_model is None else joint_model,
+            "right_ux": m.right_mean_ux, "top_uy": m.top_mean_uy,
             "converged": bool(sol.converged), "message": sol.message,
             "wall_time": float(sol.wall_time), "elements_per_strut": elements_per_strut,
             "bottom": bottom}

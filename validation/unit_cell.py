@@ -175,16 +175,6 @@ def unit_cell_geometry(params: UnitCellParameters) -> lt.LatticeGeometry:
     return lt.tile(cell, 1, 1)
 
 
-def _symmetry_ribs(geo, kind):
-    """Rib indices on the mirror lines: (bottom ribs, top ribs (S1 only))."""
-    y = geo.nodes[:, 1]
-    H = geo.height
-    tol = geo.cell.tolerance
-    horiz = geo.rib_kinds == "horizontal"
-    on = lambda v: np.flatnonzero(horiz & np.all(np.abs(y[geo.ribs] - v) <= tol, axis=1))  # noqa: E731
-    return on(0.0), (on(H) if kind == "mechanical" else np.zeros(0, dtype=int))
-
-
 # ---------------------------------------------------------------------------- rod
 def rod_unit_cell(params: UnitCellParameters, *, elements: int | None = None,
                   magnetic_model: str = "continuum"):
@@ -193,31 +183,12 @@ def rod_unit_cell(params: UnitCellParameters, *, elements: int | None = None,
     geo = unit_cell_geometry(params)
     mat = rm.Material(params.shear_modulus, params.bulk_modulus)
     n_el = params.rod_elements if elements is None else int(elements)
-    mag = lt.evaluate_magnetization(geo, lt.paper_pattern() if params.kind == "magnetic" else None)
-    ends = lt.rigid_end_lengths(geo, "joint" if params.rigid_joints else 0.0)
-    full = rm.RectSection(width=geo.cell.t, depth=geo.cell.depth)
-    half = rm.RectSection(width=0.5 * geo.cell.t, depth=geo.cell.depth)
-    bottom, top = _symmetry_ribs(geo, params.kind)
-    net = rm.Network()
-    ids = [net.add_node(p) for p in geo.nodes_3d]
-    rods = []
-    for k, (a, b) in enumerate(geo.ribs):
-        sym = k in bottom or k in top
-        rods.append(net.add_rod(ids[a], ids[b], section=half if sym else full, material=mat,
-                                elements=n_el, normal=(0.0, 0.0, 1.0), magnetization=mag[k],
-                                rigid_ends=(float(ends[k, 0]), float(ends[k, 1]))))
-    for n in range(net.n_nodes):
-        net.fix(n, "z", "rx", "ry")
-    for n in geo.boundary["left"]:
-        net.fix(ids[n], "x", "rz")
-    H = geo.height
-    for k in bottom:
-        for n in rods[k].nodes:
-            net.fix(int(n), "y", "rz")
-    for k in top:
-        for n in rods[k].nodes:
-            net.prescribe(int(n), "y", params.strain * H)
-            net.fix(int(n), "rz")
+    prob = lt.mirror_cell_problem(
+        geo, mat, elements_per_strut=n_el,
+        magnetization=lt.paper_pattern() if params.kind == "magnetic" else None,
+        top_strain=params.strain if params.kind == "mechanical" else None,
+        joint_model="rigid_overlap" if params.rigid_joints else "plain")
+    net, ids = prob.network, prob.node_sets["nodes"]
     if params.kind == "mechanical":
         field_obj, points = None, np.asarray(params.strains, float)
         lams = points / params.strain
