@@ -1393,6 +1393,19 @@ def _pool_pass(task_fn, pending, record, workers: int, timeout, threads) -> list
 
     in_flight: dict = {}
     broken: list = []
+
+    def collect(fut) -> None:
+        """Record a finished future's point, or keep it for a rerun if its pool broke."""
+        did, seq, p = in_flight.pop(fut)
+        try:
+            rec = fut.result()
+        except BrokenProcessPool:
+            broken.append((did, seq, p))
+            return
+        except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable point
+            rec = _crash_record(_short_traceback(exc))
+        record(did, seq, p, rec)
+
     with cf.ProcessPoolExecutor(max_workers=max(1, min(workers, len(pending))),
                                 mp_context=_mp_context(), initializer=_pool_initializer,
                                 initargs=(task_fn, threads)) as pool:
@@ -1411,26 +1424,10 @@ def _pool_pass(task_fn, pending, record, workers: int, timeout, threads) -> list
                     break
                 done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
                 for fut in done:
-                    did, seq, p = in_flight.pop(fut)
-                    try:
-                        rec = fut.result()
-                    except BrokenProcessPool:
-                        broken.append((did, seq, p))
-                        continue
-                    except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable point
-                        rec = _crash_record(_short_traceback(exc))
-                    record(did, seq, p, rec)
+                    collect(fut)
                 if broken:  # every other future of a broken pool fails too: collect them
                     for fut in list(in_flight):
-                        did, seq, p = in_flight.pop(fut)
-                        try:
-                            rec = fut.result()
-                        except BrokenProcessPool:
-                            broken.append((did, seq, p))
-                            continue
-                        except Exception as exc:  # noqa: BLE001
-                            rec = _crash_record(_short_traceback(exc))
-                        record(did, seq, p, rec)
+                        collect(fut)
                     break
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
