@@ -10,6 +10,10 @@ repeat so the load of the shared machine hits them alike:
 * ``ldl``      -- the default: LDL^T with the symbolic analysis reused
 * ``ldl-norelax`` -- the default without the position relaxation (``relax_positions=False``)
 
+``element kernel`` is the full element kernel (12 x 12 tangents), ``position kernel`` the
+positions-only kernel of the relaxation (``rodmag.element.evaluate_positions``; 0 for an
+engine without it).
+
 Times are medians over the repeats (after one warm-up solve per variant) in ms of CPU
 time (``time.process_time``, all threads: on the shared, loaded machine wall times swing
 by 3x; ``wall ms`` is given beside); ``system build`` is the
@@ -76,6 +80,8 @@ class _TimedFactor:
 def _instrument():
     solver.System.__init__ = _timed("system build", solver.System.__init__)
     system.evaluate_elements = _timed("element kernel", system.evaluate_elements)
+    if hasattr(system, "evaluate_positions"):  # the positions-only kernel of the relaxation
+        system.evaluate_positions = _timed("position kernel", system.evaluate_positions)
     assembly.Pattern.assemble = _timed("assembly", assembly.Pattern.assemble)
     system.scatter_vector = _timed("assembly", system.scatter_vector)
     solver.scatter_vector = _timed("assembly", solver.scatter_vector)
@@ -89,7 +95,8 @@ VARIANTS = {
     "ldl-norelax": ("auto", False),
 }
 DEFAULT_VARIANTS = ("superlu", "ldl")
-PARTS = ("system build", "element kernel", "assembly", "factorisation", "solve")
+PARTS = ("system build", "element kernel", "position kernel", "assembly", "factorisation",
+         "solve")
 
 
 def run(n, variant, net, field):
@@ -132,9 +139,9 @@ def main(argv=None):
     _instrument()
     field = rm.UniformField([0.0, 0.04, 0.0])
     print("| size | variant | DOFs | its | factorisations | system build | element kernel | "
-          "assembly | factorisation | solve | python/other | wall ms | "
+          "position kernel | assembly | factorisation | solve | python/other | wall ms | "
           "CPU ms | ratio | peak RSS GiB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in args.sizes:
         repeats = args.repeats or (7 if n <= 12 else 3 if n <= 50 else 1)
         _, net = build(n)

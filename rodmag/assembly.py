@@ -237,10 +237,25 @@ class Pattern:
             _CACHE.popitem(last=False)
         return pat
 
-    def assemble(self, ke: np.ndarray) -> sp.csr_matrix:
-        """CSR matrix of the block from element matrices ke (n_el, n_loc, n_loc)."""
+    def assemble(self, ke: np.ndarray, ke_dofs: np.ndarray | None = None) -> sp.csr_matrix:
+        """CSR matrix of the block from element matrices ke (n_el, n_loc, n_loc).
+
+        ``ke_dofs`` (m,) int, optional: ke is (n_el, m, m) and holds only these local DOFs
+        (e.g. the position DOFs of a rod element); it must include every local DOF of the
+        pattern (:attr:`local_dofs`).
+        """
+        local = self.local_dofs
+        if ke_dofs is not None:
+            ke_dofs = np.asarray(ke_dofs, dtype=np.int64)
+            local = np.flatnonzero(np.isin(ke_dofs, self.local_dofs))
+            if local.size != self.local_dofs.size or np.any(ke_dofs[local] != self.local_dofs):
+                raise ValueError(f"ke_dofs {ke_dofs.tolist()} must include the pattern's local "
+                                 f"DOFs {self.local_dofs.tolist()} in that order")
+            if ke.shape[1:] != (ke_dofs.size, ke_dofs.size):
+                raise ValueError(f"ke must be (n_el, {ke_dofs.size}, {ke_dofs.size}) for "
+                                 f"ke_dofs {ke_dofs.tolist()}, got shape {ke.shape}")
         data = np.zeros(self.nnz)
-        _scatter_matrix(self.entry, self.local_dofs, ke, data)
+        _scatter_matrix(self.entry, local, ke, data)
         K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
         K._rodmag_pattern = self  # rodmag.linsolve keeps the symbolic factorisation here
         return K

@@ -45,7 +45,14 @@ block-sparse local B-matrices (``B_psi = J_l^-1 [0, 0, -I, I]``, inner maps with
 only) are written out block by block, only the upper block triangle of the symmetric
 Hessian is formed, and the terms linear in the psi-dual ``mu`` (gradient ``B_psi^T mu``,
 ``B_psi^T H_pp B_psi`` and the curvature of the log map) are accumulated over the elastic
-and magnetic parts and applied once.
+and magnetic parts and applied once. The kernel also hands out the strains it formed
+(``[Gamma, kappa]``, as :func:`element_strains`), so that the force scale and the stretch
+check of the solver need no second pass.
+
+Positions only (:func:`evaluate_positions`): with the rotations fixed, (E2) is linear in the
+positions, the elastic energy quadratic, and in a uniform field (E4) does not depend on
+them; the position forces and the ``6 x 6`` position Hessians then come from a much cheaper
+kernel (the solver's position relaxation, ``rodmag.solver._relax_positions``).
 """
 
 from __future__ import annotations
@@ -73,17 +80,19 @@ from ._linalg import (
 )
 from .so3 import _jl_coefficients, _jlinv_coefficients, _log_so3_t, _tmatrix_t
 
-__all__ = ["ElementArrays", "evaluate_elements", "element_strains"]
+__all__ = ["ElementArrays", "evaluate_elements", "evaluate_positions", "element_strains"]
 
 # Elements per work unit of _assemble_elements (each unit allocates its scratch once).
 _CHUNK = 256
 # Scratch layout of the element kernel, W (_W_ROWS, 12): local Hessian H = W[:12], local
-# gradient g = W[_G], global tangent K = W[_K:_K + 12], global residual f = W[_F]. One array
-# (per thread) keeps the kernel free of reference-count traffic on shared arrays.
+# gradient g = W[_G], global tangent K = W[_K:_K + 12], global residual f = W[_F], and
+# W[_S, :6] = [rho, psi] = L0 [Gamma, kappa] (the strains, E1 and E2). One array (per thread)
+# keeps the kernel free of reference-count traffic on shared arrays.
 _G = 12
 _K = 13
 _F = 25
-_W_ROWS = 26
+_S = 26
+_W_ROWS = 27
 #: block offsets 0..11 read from an array: a literal int argument would make numba compile
 #: one version of the block helpers per call site (14 of them); array entries are plain int64
 _I = np.arange(12, dtype=np.int64)
@@ -255,7 +264,8 @@ def _element_kernel(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
     """:func:`_rod_element` on tuples; writes f to W[_F] and K to W[_K:_K + 12].
 
     xa, xb, rho0, psi0, CN, CM, mc, B are 3-tuples; La, Lb, dB row-major 9-tuples; d2B a
-    row-major 27-tuple; W (_W_ROWS, 12) scratch and output. No allocation, no array views.
+    row-major 27-tuple; W (_W_ROWS, 12) scratch and output (also rho, psi to W[_S, :6]). No
+    allocation, no array views.
     """
     # (E1), (E2): psi = log(La^T Lb), rho = L0 Gamma = Ji La^T (x_b - x_a)
     psi = _log_so3_t(_tmtm(La, Lb))
@@ -272,6 +282,9 @@ def _element_kernel(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
     n = (CN[0] * dr[0] / L0, CN[1] * dr[1] / L0, CN[2] * dr[2] / L0)
     m = (CM[0] * dp[0] / L0, CM[1] * dp[1] / L0, CM[2] * dp[2] / L0)
     e_el = 0.5 * (_tdot(dr, n) + _tdot(dp, m))
+    for i in range(3):
+        W[_S, i] = rho[i]
+        W[_S, 3 + i] = psi[i]
 
     for i in range(_G + 1):
         for j in range(12):
@@ -445,8 +458,8 @@ def _rod_element(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB
 
 @nb.njit(cache=True)
 def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment,
-                    B, dB, d2B, lam, fe, ke, energy, W):
-    """Evaluate elements start..stop-1 into fe, ke, energy with the scratch W."""
+                    B, dB, d2B, lam, fe, ke, energy, strains, W):
+    """Evaluate elements start..stop-1 into fe, ke, energy, strains with the scratch W."""
     nb_rows = B.shape[0]
     for e in range(start, stop):
         ia = conn[e, 0]
@@ -465,12 +478,15 @@ def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
                 ke[e, i, j] = W[_K + i, j]
         energy[e, 0] = e_el
         energy[e, 1] = e_mag
+        for i in range(6):
+            strains[e, i] = W[_S, i] / L0[e]
 
 
 @nb.njit(cache=True, parallel=True)
 def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
-                       lam, fe, ke, energy):
-    """Evaluate every element: fe (n_el, 12), ke (n_el, 12, 12), energy (n_el, 2).
+                       lam, fe, ke, energy, strains):
+    """Evaluate every element: fe (n_el, 12), ke (n_el, 12, 12), energy (n_el, 2) and
+    strains (n_el, 6) = [Gamma, kappa] (as :func:`_element_strains`).
 
     conn (n_el, 2) node ids; x (n_nodes, 3); R (n_nodes, 3, 3); field arrays have either one
     row (uniform, broadcast) or one row per element (midpoint values). The elements are
@@ -482,16 +498,16 @@ def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_mom
         W = np.empty((_W_ROWS, 12))
         _assemble_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db, L0,
                         rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B, lam, fe, ke, energy,
-                        W)
+                        strains, W)
 
 
 @nb.njit(cache=True)
 def _assemble_elements_serial(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
-                              dB, d2B, lam, fe, ke, energy):
+                              dB, d2B, lam, fe, ke, energy, strains):
     """Same as :func:`_assemble_elements` on one thread (small networks: no launch cost)."""
     W = np.empty((_W_ROWS, 12))
     _assemble_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
-                    axial_moment, B, dB, d2B, lam, fe, ke, energy, W)
+                    axial_moment, B, dB, d2B, lam, fe, ke, energy, strains, W)
 
 
 @nb.njit(cache=True)
@@ -510,6 +526,70 @@ def _element_strains(conn, x, R, Da, Db, L0, strains):
         for i in range(3):
             strains[e, i] = rho[i] / L0[e]
             strains[e, 3 + i] = psi[i] / L0[e]
+
+
+@nb.njit(cache=True)
+def _position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp,
+                    kp):
+    """Position residuals and Hessians of elements start..stop-1 at fixed rotations.
+
+    With La, Lb (hence psi and Ji = J_l(psi)^-1) fixed, rho = A (x_b - x_a) with
+    A = Ji La^T (E2) is linear in the positions: the elastic force on x_b is
+    ``A^T n`` (n = C_N (rho - rho0) / L0) and on x_a its opposite, and the Hessian is
+    ``[[S, -S], [-S, S]]`` with ``S = A^T diag(C_N / L0) A``. In a uniform field B (E4)
+    does not depend on the positions and (E5) adds ``-/+ lam A M_1 B``.
+    fp (n_el, 6) = [f_a, f_b], kp (n_el, 6, 6) in the DOF order [x_a, x_b].
+    """
+    for e in range(start, stop):
+        ia = conn[e, 0]
+        ib = conn[e, 1]
+        La = _tmm(_trow33(R, ia), _trow33(Da, e))
+        Lb = _tmm(_trow33(R, ib), _trow33(Db, e))
+        psi = _log_so3_t(_tmtm(La, Lb))
+        ci = _jlinv_coefficients(_tdot(psi, psi))
+        Ji = _tmatrix_t(psi, ci[0], ci[3])
+        dx = (x[ib, 0] - x[ia, 0], x[ib, 1] - x[ia, 1], x[ib, 2] - x[ia, 2])
+        rho = _tmv(Ji, _tmtv(La, dx))
+        l0 = L0[e]
+        n = (CN[e, 0] * (rho[0] - rho0[e, 0]) / l0, CN[e, 1] * (rho[1] - rho0[e, 1]) / l0,
+             CN[e, 2] * (rho[2] - rho0[e, 2]) / l0)
+        A = _tmmt(Ji, La)
+        fb = _tmtv(A, n)
+        c = -lam * axial_moment[e]
+        for i in range(3):
+            fp[e, i] = -fb[i] - c * B[0, i]
+            fp[e, 3 + i] = fb[i] + c * B[0, i]
+        d0 = CN[e, 0] / l0
+        d1 = CN[e, 1] / l0
+        d2 = CN[e, 2] / l0
+        for i in range(3):
+            for j in range(i, 3):
+                w = d0 * A[i] * A[j] + d1 * A[3 + i] * A[3 + j] + d2 * A[6 + i] * A[6 + j]
+                kp[e, i, j] = w
+                kp[e, j, i] = w
+                kp[e, 3 + i, 3 + j] = w
+                kp[e, 3 + j, 3 + i] = w
+                kp[e, i, 3 + j] = -w
+                kp[e, j, 3 + i] = -w
+                kp[e, 3 + i, j] = -w
+                kp[e, 3 + j, i] = -w
+
+
+@nb.njit(cache=True, parallel=True)
+def _position_terms(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp):
+    """:func:`_position_range` over all elements, in parallel chunks of _CHUNK."""
+    n_el = conn.shape[0]
+    n_chunks = (n_el + _CHUNK - 1) // _CHUNK
+    for ch in nb.prange(n_chunks):
+        _position_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db, L0,
+                        rho0, CN, axial_moment, B, lam, fp, kp)
+
+
+@nb.njit(cache=True)
+def _position_terms_serial(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp):
+    """Same as :func:`_position_terms` on one thread."""
+    _position_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam,
+                    fp, kp)
 
 
 # ---------------------------------------------------------------- element arrays and wrappers
@@ -547,20 +627,82 @@ class ElementArrays(NamedTuple):
 
 
 def evaluate_elements(elements: ElementArrays, x, R, B, dB, d2B, lam: float, fe, ke, energy,
-                      parallel: bool) -> None:
+                      parallel: bool, strains=None) -> None:
     """Residuals fe (n_el, 12), tangents ke (n_el, 12, 12), energies (n_el, 2) J, in place.
 
     x (n_nodes, 3) m and R (n_nodes, 3, 3) are the state; B (k, 3) T, dB (k, 3, 3) T/m,
     d2B (k, 3, 3, 3) T/m^2 the field at the element midpoints (k = n_el) or uniform (k = 1);
-    lam the load factor. ``parallel`` picks the multi-threaded kernel.
+    lam the load factor. ``parallel`` picks the multi-threaded kernel. ``strains``
+    (n_el, 6) float, if given, receives the current strains as :func:`element_strains`.
     """
     kernel = _assemble_elements if parallel else _assemble_elements_serial
+    if strains is None:
+        strains = np.empty((elements.connectivity.shape[0], 6))
     kernel(elements.connectivity, x, R, elements.reference_triad_a, elements.reference_triad_b,
            elements.reference_length, elements.reference_relative_translation,
            elements.reference_relative_rotation, elements.stretch_shear_stiffness,
            elements.bend_twist_stiffness, elements.carried_magnetic_moment,
            elements.axial_magnetic_moment, np.ascontiguousarray(B), np.ascontiguousarray(dB),
-           np.ascontiguousarray(d2B), float(lam), fe, ke, energy)
+           np.ascontiguousarray(d2B), float(lam), fe, ke, energy, strains)
+
+
+def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp=None,
+                       parallel: bool = False):
+    """Position residuals and Hessians of every element at fixed rotations, uniform field.
+
+    The position part of :func:`evaluate_elements` (with the rotations held fixed the
+    elastic energy is quadratic in the positions, see :func:`_position_range`), at a
+    fraction of its cost.
+
+    Parameters
+    ----------
+    elements : ElementArrays
+    x : (n_nodes, 3) float, m
+    R : (n_nodes, 3, 3) float
+    B : (3,) or (1, 3) float, T
+        The uniform field (a field with gradients has position stiffness: use
+        :func:`evaluate_elements`).
+    lam : float
+        Load factor scaling B.
+    fp, kp : arrays, optional
+        Output buffers (n_el, 6) and (n_el, 6, 6) float, allocated when not given.
+    parallel : bool
+        Use the multi-threaded kernel.
+
+    Returns
+    -------
+    fp : (n_el, 6) float, N
+        Forces on [x_a, x_b] (the gradient of the element energy).
+    kp : (n_el, 6, 6) float, N/m
+        Position Hessians, DOF order [x_a, x_b]; equal to the position blocks of the full
+        tangent in a uniform field.
+    """
+    conn = elements.connectivity
+    n_el = conn.shape[0]
+    n_nodes = conn.max() + 1 if n_el else 0
+    x = np.asarray(x, dtype=float)
+    R = np.asarray(R, dtype=float)
+    if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < n_nodes:
+        raise ValueError(f"x must be (n_nodes >= {n_nodes}, 3) positions, got shape {x.shape}")
+    if R.shape != (x.shape[0], 3, 3):
+        raise ValueError(f"R must be ({x.shape[0]}, 3, 3) rotations, got shape {R.shape}")
+    B = np.asarray(B, dtype=float)
+    if B.size != 3 or not np.all(np.isfinite(B)):
+        raise ValueError(f"B must be one finite field vector (3,) T, got {B.tolist()}")
+    if not np.isfinite(lam):
+        raise ValueError(f"lam must be a finite load factor, got {lam!r}")
+    fp = np.empty((n_el, 6)) if fp is None else fp
+    kp = np.empty((n_el, 6, 6)) if kp is None else kp
+    if fp.shape != (n_el, 6) or kp.shape != (n_el, 6, 6):
+        raise ValueError(f"fp, kp must have shapes ({n_el}, 6), ({n_el}, 6, 6), got "
+                         f"{fp.shape}, {kp.shape}")
+    kernel = _position_terms if parallel else _position_terms_serial
+    kernel(conn, np.ascontiguousarray(x), np.ascontiguousarray(R), elements.reference_triad_a,
+           elements.reference_triad_b, elements.reference_length,
+           elements.reference_relative_translation, elements.stretch_shear_stiffness,
+           elements.axial_magnetic_moment, np.ascontiguousarray(B.reshape(1, 3)), float(lam),
+           fp, kp)
+    return fp, kp
 
 
 def element_strains(elements: ElementArrays, x, R) -> np.ndarray:

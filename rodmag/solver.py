@@ -136,13 +136,19 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     exactly. Taken after each full Newton update it removes the spurious stretch that the
     linearised position update produces when the rotations change a lot (slender rods),
     and it is second-order small near the solution, so quadratic convergence is kept.
+    In a uniform field the position terms come from the cheap positions-only kernel
+    (``System.position_terms``); otherwise from the full element kernel (the field
+    gradients add position stiffness).
     """
     if system.position_pattern is None:
         return state
     pat, pos_map = system.position_pattern
-    fe, ke, _ = system.element_terms(state, lam)
-    r = scatter_vector(system.edofs, fe, system.n_dofs) - lam * system.loads
-    K = pat.assemble(ke)
+    if system.field.uniform:
+        r, K = system.position_terms(state, lam)
+    else:
+        fe, ke, _ = system.element_terms(state, lam)
+        r = scatter_vector(system.edofs, fe, system.n_dofs) - lam * system.loads
+        K = pat.assemble(ke)
     if len(system.foundations):  # radial foundations act on the positions too
         _, r_f, blocks = system.foundations.evaluate(state.x)
         r += r_f
@@ -171,8 +177,12 @@ def stretches(system: System, state: State) -> np.ndarray:
 _REJECTED = "equilibrium rejected"
 
 
-def _inversion(system: System, state: State) -> str:
-    """A message naming the first inverted element (stretch <= 0), or ''."""
+def _inversion(system: System, state: State, positive: bool = False) -> str:
+    """A message naming the first inverted element (stretch <= 0), or ''.
+
+    ``positive``: the caller knows every stretch is positive (``System._evaluate``)."""
+    if positive:
+        return ""
     lam1 = stretches(system, state)
     bad = np.flatnonzero(~(lam1 > 0.0))
     if bad.size == 0:
@@ -219,14 +229,14 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
                              pivots[0] if pivots else -1, max(pivots) if pivots else -1,
                              timed_out)
 
-    r, K, _, fscale = system.evaluate(state, lam)
+    r, K, _, fscale, positive = system._evaluate(state, lam)
     rn = float(_norm(system.reduce(r) * scale_vec))
     residuals.append(rn)
     for it in range(options.max_iterations + 1):
         if not np.isfinite(rn):
             return outcome(state, False, it, "residual is not finite")
         if rn <= options.rtol * fscale + options.atol + system.roundoff_force:
-            inverted = _inversion(system, state)
+            inverted = _inversion(system, state, positive)
             if inverted:
                 return outcome(state, False, it, inverted)
             return outcome(state, True, it, "converged")
@@ -254,27 +264,27 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         best = None
         if options.relax_positions and alpha * max_angle > options.relax_angle:
             trial = _relax_positions(system, system.apply(state, dq, alpha), lam)
-            r_t, _, _, fs_t = system.evaluate(trial, lam, tangent=False)
+            r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
             rn_t = float(_norm(system.reduce(r_t) * scale_vec))
             if np.isfinite(rn_t):  # the relaxed state is taken as it is
-                best = (rn_t, trial, r_t, system.last_tangent(), fs_t)
+                best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
         n_trials = options.max_line_search + 1 if options.line_search else 1
         for _ls in range(n_trials if best is None else 0):
             trial = system.apply(state, dq, alpha)
-            r_t, _, _, fs_t = system.evaluate(trial, lam, tangent=False)
+            r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
             rn_t = float(_norm(system.reduce(r_t) * scale_vec))
             if np.isfinite(rn_t) and (best is None or rn_t < best[0]):
-                best = (rn_t, trial, r_t, None, fs_t)
+                best = (rn_t, trial, r_t, None, fs_t, pos_t)
                 if rn_t <= (1.0 - 1e-4 * alpha) * rn:
-                    best = (rn_t, trial, r_t, system.last_tangent(), fs_t)
+                    best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
                     break
             alpha *= 0.5
         if best is None:
             return outcome(state, False, it + 1, "line search found no finite state")
         if best[3] is None:  # the best trial was not the last one evaluated
-            r_b, K_b, _, fs_b = system.evaluate(best[1], lam)
-            best = (best[0], best[1], r_b, K_b, fs_b)
-        rn, state, r, K, fscale = best
+            r_b, K_b, _, fs_b, pos_b = system._evaluate(best[1], lam)
+            best = (best[0], best[1], r_b, K_b, fs_b, pos_b)
+        rn, state, r, K, fscale, positive = best
         residuals.append(rn)
     return outcome(state, False, options.max_iterations,
                    f"no convergence in {options.max_iterations} iterations "

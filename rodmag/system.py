@@ -31,7 +31,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ._linalg import vector_norm as _norm
 from .assembly import Pattern, scatter_vector
-from .element import ElementArrays, element_strains, evaluate_elements
+from .element import ElementArrays, element_strains, evaluate_elements, evaluate_positions
 from .fields import DipoleField, Field, SumField, UniformField
 from .foundation import FoundationSet
 from .network import DOF_NAMES, Network
@@ -53,15 +53,19 @@ _POSITION_LOCAL_DOFS = np.array([0, 1, 2, 6, 7, 8])
 
 @nb.njit(cache=True)
 def _resultants_squared(strains, CN, CM, rho0, psi0, L0, length):
-    """sum_e |n_e|^2 + |m_e|^2 / length^2 (N^2) with n = C_N (Gamma - Gamma0) and
-    m = C_M (kappa - kappa0) per element (strains (n_el, 6), see ``element_strains``)."""
+    """(sum_e |n_e|^2 + |m_e|^2 / length^2 (N^2), all stretches positive) with
+    n = C_N (Gamma - Gamma0) and m = C_M (kappa - kappa0) per element (strains (n_el, 6), see
+    ``element_strains``) and the stretch Gamma_1 L0 / rho0_1 (``rodmag.solver.stretches``)."""
     s = 0.0
+    positive = True
     for e in range(strains.shape[0]):
         for i in range(3):
             n = CN[e, i] * (strains[e, i] - rho0[e, i] / L0[e])
             m = CM[e, i] * (strains[e, 3 + i] - psi0[e, i] / L0[e]) / length
             s += n * n + m * m
-    return s
+        if not strains[e, 0] * L0[e] / rho0[e, 0] > 0.0:
+            positive = False
+    return s, positive
 
 
 class RigidBodyModeError(ValueError):
@@ -185,6 +189,9 @@ class System:
         self._fe = np.empty((conn.shape[0], 12))
         self._ke = np.empty((conn.shape[0], 12, 12))
         self._energy = np.empty((conn.shape[0], 2))
+        self._strains = np.empty((conn.shape[0], 6))
+        #: global DOF numbers of the element position DOFs [x_a, x_b] (n_el, 6)
+        self._edofs_pos = np.ascontiguousarray(self.edofs[:, _POSITION_LOCAL_DOFS])
         if field.uniform:
             B, dB, d2B = field.evaluate(np.zeros((1, 3)))
             self._uniform_field = (B, dB, d2B)
@@ -366,8 +373,30 @@ class System:
         self._last_x = state.x
         evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, self._ke,
                           self._energy,
-                          parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
+                          parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS,
+                          strains=self._strains)
         return self._fe, self._ke, self._energy
+
+    def position_terms(self, state: State, lam: float):
+        """Residual and position Hessian at fixed rotations, for a uniform field.
+
+        Returns (residual (n_dofs,) float, N / N m, exact on the position DOFs and zero on the
+        rotation DOFs, without the foundations; the position-position block of the tangent,
+        csr on the pattern ``position_pattern[0]``, N/m). The same numbers as
+        :meth:`element_terms` restricted to the positions, from the cheaper
+        :func:`rodmag.element.evaluate_positions`. Raises ValueError for a non-uniform field
+        (its gradients add position stiffness) or a network without free positions.
+        """
+        if self._uniform_field is None:
+            raise ValueError(f"position_terms needs a uniform field, got {self.field!r}")
+        if self.position_pattern is None:
+            raise ValueError("the network has no free position DOFs")
+        fp, kp = evaluate_positions(self.elements, state.x, state.R, self._uniform_field[0], lam,
+                                    parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
+        r = scatter_vector(self._edofs_pos, fp, self.n_dofs) - lam * self.loads
+        r.reshape(-1, 6)[:, 3:] = 0.0
+        K = self.position_pattern[0].assemble(kp, ke_dofs=_POSITION_LOCAL_DOFS)
+        return r, K
 
     def evaluate(self, state: State, lam: float, tangent: bool = True):
         """Residual, tangent, energies and force scale of a state at load factor ``lam``.
@@ -378,6 +407,11 @@ class System:
         :meth:`force_scale`). The tangent includes the dead-moment term
         ``lam * moment_tangent`` (module docstring) and the foundations' exact tangent.
         """
+        return self._evaluate(state, lam, tangent)[:4]
+
+    def _evaluate(self, state: State, lam: float, tangent: bool = True):
+        """:meth:`evaluate`, plus a fifth value: True when every element's stretch is
+        positive (``rodmag.solver.stretches``), from the strains the element kernel gave."""
         fe, ke, energy = self.element_terms(state, lam)
         r = scatter_vector(self.edofs, fe, self.n_dofs) - lam * self.loads
         K = self._with_moments(self._with_foundations(self.pattern.assemble(ke), state.x),
@@ -390,7 +424,8 @@ class System:
             e_f, r_f, _ = self.foundations.evaluate(state.x)
             r += r_f
             energies["foundation"] = e_f
-        return r, K, energies, self.force_scale(state, lam)
+        scale, positive = self._force_scale(self._strains, lam)
+        return r, K, energies, scale, positive
 
     def _with_foundations(self, K, x, pattern=None, index_map=None, key="free"):
         """K (assembled on ``pattern``, default the free-free one) plus the foundations'
@@ -412,14 +447,18 @@ class System:
         moment (material components) and l the median element length; the Newton tolerance
         is relative to it.
         """
+        return self._force_scale(element_strains(self.elements, state.x, state.R), lam)[0]
+
+    def _force_scale(self, strains: np.ndarray, lam: float):
+        """(:meth:`force_scale` from the strains (n_el, 6), all stretches positive)."""
         el = self.elements
-        strains = element_strains(el, state.x, state.R)
-        s2 = _resultants_squared(strains, el.stretch_shear_stiffness, el.bend_twist_stiffness,
-                                 el.reference_relative_translation,
-                                 el.reference_relative_rotation, el.reference_length,
-                                 self.element_length)
+        s2, positive = _resultants_squared(strains, el.stretch_shear_stiffness,
+                                           el.bend_twist_stiffness,
+                                           el.reference_relative_translation,
+                                           el.reference_relative_rotation,
+                                           el.reference_length, self.element_length)
         return float(np.sqrt(s2) + (_norm(lam * self.loads * self.dof_scale)
-                                    if lam != 0.0 and self._loaded else 0.0))
+                                    if lam != 0.0 and self._loaded else 0.0)), bool(positive)
 
     def load_derivative(self, state: State, lam: float) -> np.ndarray:
         """d(residual)/d(lambda) on the free DOFs (n_free,), at fixed free DOFs.

@@ -18,8 +18,8 @@ both magnetization models, uniform / linear / quadratic fields):
    the rotational diagonal blocks;
 4. the tangent is symmetric;
 
-plus ``_assemble_elements`` (chunked, parallel, broadcast or per-element field rows) and
-``_element_strains`` against the single-element results.
+plus ``_assemble_elements`` (chunked, parallel, broadcast or per-element field rows, and the
+strains it hands out) and ``_element_strains`` against the single-element results.
 """
 
 import numpy as np
@@ -206,11 +206,15 @@ def test_assemble_matches_single_elements(per_element_field):
     B, dB, d2B = rng.normal(size=(rows, 3)), rng.normal(size=(rows, 3, 3)), rng.normal(
         size=(rows, 3, 3, 3))
     fe, ke, energy = np.zeros((n_el, 12)), np.zeros((n_el, 12, 12)), np.zeros((n_el, 2))
+    kernel_strains = np.zeros((n_el, 6))
     lam = 0.7
     _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
-                       lam, fe, ke, energy)
+                       lam, fe, ke, energy, kernel_strains)
     strains = np.zeros((n_el, 6))
     _element_strains(conn, x, R, Da, Db, L0, strains)
+    # the strains the element kernel hands out are those of _element_strains
+    np.testing.assert_allclose(kernel_strains, strains, rtol=1e-14,
+                               atol=1e-14 * np.abs(strains).max())
     f, K = np.zeros(12), np.zeros((12, 12))
     for e in range(n_el):
         ia, ib = conn[e]
