@@ -15,14 +15,13 @@ n_loc). Entry positions are int32 when the pattern has fewer than 2^31 nonzeros.
 
 :meth:`Pattern.cached` returns the pattern of the same (edofs, row_map, col_map,
 local_dofs) built earlier in the process, if any (the last few patterns, 256 MiB of entry
-tables at most, keyed by a digest of the arrays): repeated solves and sweeps over designs
-of one topology then build it once, and the factorisation's symbolic analysis attached to
-it is reused too.
+tables and keys at most, found by comparing the arrays): repeated solves and sweeps over
+designs of one topology then build it once, and the factorisation's symbolic analysis
+attached to it is reused too.
 """
 
 from __future__ import annotations
 
-import hashlib
 from collections import OrderedDict
 
 import numba as nb
@@ -36,6 +35,13 @@ __all__ = ["Pattern", "scatter_vector"]
 _CACHE_SIZE = 8
 _CACHE_MAX_BYTES = 256 * 2**20
 _CACHE: OrderedDict = OrderedDict()
+
+
+def _footprint(item) -> int:
+    """Bytes a cache item (its key arrays, its pattern) holds: the key arrays and the entry
+    table."""
+    arrays, pat = item
+    return sum(a.nbytes for a in arrays) + pat.entry.nbytes
 
 
 @nb.njit(cache=True)
@@ -215,24 +221,24 @@ class Pattern:
                local_dofs: np.ndarray | None = None) -> Pattern:
         """The Pattern of these arrays, from the process's cache of recent patterns or built
         and kept (at most ``_CACHE_SIZE`` patterns with ``_CACHE_MAX_BYTES`` of entry tables
-        in all, the oldest dropped first). A pattern is immutable once built, so sharing it
-        is safe."""
+        and keys in all, the oldest dropped first). A pattern is immutable once built, so
+        sharing it is safe.
+
+        The cache keeps a copy of the arrays of each pattern and a hit needs them equal
+        (``np.array_equal``, a memory compare: cheaper than hashing them)."""
         m = edofs.shape[1] if local_dofs is None else len(local_dofs)
-        if edofs.shape[0] * m * m * 4 > _CACHE_MAX_BYTES:  # too large to keep: no digest
+        if edofs.shape[0] * m * m * 4 > _CACHE_MAX_BYTES:  # too large to keep
             return cls(edofs, row_map, col_map, local_dofs)
-        h = hashlib.blake2b(digest_size=16)
-        for a in (edofs, row_map, col_map, () if local_dofs is None else local_dofs):
-            a = np.ascontiguousarray(a, dtype=np.int64)
-            h.update(repr(a.shape).encode())
-            h.update(a.data)
-        key = h.hexdigest()
-        pat = _CACHE.get(key)
-        if pat is not None:
-            _CACHE.move_to_end(key)
-            return pat
+        key = tuple(np.asarray(a, dtype=np.int64)
+                    for a in (edofs, row_map, col_map, () if local_dofs is None else local_dofs))
+        for k, (arrays, pat) in reversed(_CACHE.items()):
+            if all(a.shape == b.shape for a, b in zip(arrays, key)) and all(
+                    np.array_equal(a, b) for a, b in zip(arrays, key)):
+                _CACHE.move_to_end(k)
+                return pat
         pat = cls(edofs, row_map, col_map, local_dofs)
-        _CACHE[key] = pat
-        while len(_CACHE) > _CACHE_SIZE or sum(p.entry.nbytes for p in _CACHE.values()) \
+        _CACHE[object()] = (tuple(a.copy() for a in key), pat)
+        while len(_CACHE) > _CACHE_SIZE or sum(_footprint(v) for v in _CACHE.values()) \
                 > _CACHE_MAX_BYTES:
             _CACHE.popitem(last=False)
         return pat

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from ._linalg import vector_norm as _norm
 from .assembly import Pattern, scatter_vector
@@ -66,6 +65,55 @@ def _resultants_squared(strains, CN, CM, rho0, psi0, L0, length):
         if not strains[e, 0] * L0[e] / rho0[e, 0] > 0.0:
             positive = False
     return s, positive
+
+
+@nb.njit(cache=True)
+def _components(n, a, b):
+    """Connected components of the graph on n nodes with edges (a[i], b[i]): (count, labels
+    (n,) int64), numbered by their smallest node (as scipy's ``connected_components``)."""
+    parent = np.arange(n)
+    for i in range(a.shape[0]):
+        ra = a[i]
+        while parent[ra] != ra:
+            parent[ra] = parent[parent[ra]]
+            ra = parent[ra]
+        rb = b[i]
+        while parent[rb] != rb:
+            parent[rb] = parent[parent[rb]]
+            rb = parent[rb]
+        if ra < rb:
+            parent[rb] = ra
+        elif rb < ra:
+            parent[ra] = rb
+    labels = np.empty(n, np.int64)
+    count = 0
+    for v in range(n):  # a root is the smallest node of its tree: it comes first
+        r = v
+        while parent[r] != r:
+            r = parent[r]
+        if r == v:
+            labels[v] = count
+            count += 1
+        else:
+            labels[v] = labels[r]
+    return count, labels
+
+
+def _rigid_modes(d: np.ndarray) -> np.ndarray:
+    """(m, 6, 6) float: the six rigid-body modes (last axis: 3 translations, 3 rotations
+    about the centre) at m nodes offset d (m, 3) m from the centre; axis 1 the node's DOFs."""
+    modes = np.zeros((d.shape[0], 6, 6))
+    for k in range(3):
+        modes[:, k, k] = 1.0
+        modes[:, 3 + k, 3 + k] = 1.0
+    # translation of a node under the rotation e_k x d: column 3 + k = e_k x d
+    modes[:, 1, 3] = -d[:, 2]
+    modes[:, 2, 3] = d[:, 1]
+    modes[:, 0, 4] = d[:, 2]
+    modes[:, 2, 4] = -d[:, 0]
+    modes[:, 0, 5] = -d[:, 1]
+    modes[:, 1, 5] = d[:, 0]
+    return modes
 
 
 class RigidBodyModeError(ValueError):
@@ -269,14 +317,15 @@ class System:
         conn = self.elements.connectivity
         n = self.n_nodes
         tn = np.flatnonzero(tied)
-        rows_ = np.r_[conn[:, 0], tn]
-        cols_ = np.r_[conn[:, 1], master[tn]]
-        adj = sp.coo_matrix((np.ones(rows_.size), (rows_, cols_)), shape=(n, n))
-        n_comp, labels = connected_components(adj, directed=False)
+        n_comp, labels = _components(n, np.r_[conn[:, 0], tn], np.r_[conn[:, 1], master[tn]])
         used = np.zeros(n, dtype=bool)
         used[conn.ravel()] = True
         used[tn] = True
         fixed = fixed | fixed[master]
+        # nodes that carry a constraint or a tie (only their rigid-body modes are needed)
+        held_node = fixed.any(axis=1)
+        held_node[tn] = True
+        held_node[master[tn]] = True
         problems = []
         for comp in range(n_comp):
             nodes = np.flatnonzero(labels == comp)
@@ -288,16 +337,13 @@ class System:
                 continue
             X = self.X0[nodes]
             c = X.mean(axis=0)
-            modes = np.zeros((nodes.size, 6, 6))  # node, dof, mode
-            for k in range(3):
-                e = np.eye(3)[k]
-                modes[:, k, k] = 1.0
-                modes[:, :3, 3 + k] = np.cross(e, X - c)
-                modes[:, 3 + k, 3 + k] = 1.0
-            rows = modes[fixed[nodes]]  # (n_constrained, 6)
-            local = np.empty(n, dtype=np.int64)
-            local[nodes] = np.arange(nodes.size)
+            # the rigid-body modes (dof, mode) at the nodes that carry a constraint or a tie
             tv = nodes[tied[nodes]]
+            held = nodes[held_node[nodes]]
+            modes = _rigid_modes(self.X0[held] - c)
+            local = np.empty(n, dtype=np.int64)
+            local[held] = np.arange(held.size)
+            rows = modes[fixed[held]]  # (n_constrained, 6)
             if tv.size:  # a tie makes the modes of a node and its master equal
                 tie_rows = modes[local[tv]] - modes[local[master[tv]]]
                 rows = np.concatenate([rows, tie_rows.reshape(-1, 6)])

@@ -80,7 +80,7 @@ def test_cached_pattern_is_shared_only_for_equal_arrays():
 
 def test_cache_keeps_its_byte_bound(monkeypatch):
     edofs, row_map, ke = _random_case(5)
-    small = Pattern(edofs, row_map, row_map).entry.nbytes
+    small = Pattern(edofs, row_map, row_map).entry.nbytes + edofs.nbytes + 2 * row_map.nbytes
     monkeypatch.setattr(assembly, "_CACHE_MAX_BYTES", int(2.5 * small))
     monkeypatch.setattr(assembly, "_CACHE", assembly.OrderedDict())
     pats = [Pattern.cached(np.roll(edofs, k, axis=0), row_map, row_map) for k in range(4)]
