@@ -199,16 +199,27 @@ def joint_lengths(nodes: np.ndarray, ribs: np.ndarray, t: float) -> np.ndarray:
     ends_dir = np.stack((u, -u), axis=1).reshape(-1, 2)
     order = np.argsort(ends_node, kind="stable")
     result = np.zeros(len(ends_node))
-    boundaries = np.flatnonzero(np.diff(ends_node[order])) + 1
-    for group in np.split(order, boundaries):
-        if len(group) < 2:
-            continue
-        dirs = ends_dir[group]
-        cosines = np.clip(dirs @ dirs.T, -1.0, 1.0)
-        np.fill_diagonal(cosines, -1.0)
-        theta = np.arccos(cosines.max(axis=1))  # smallest angle to another rib
-        with np.errstate(divide="ignore"):
-            result[group] = np.where(theta > 0, 0.5 * t / np.tan(0.5 * theta), np.inf)
+    if order.size == 0:
+        return result.reshape(-1, 2)
+    # the ends of each joint in one padded row (joints have a few ribs): all joints at once
+    sorted_nodes = ends_node[order]
+    first = np.r_[True, sorted_nodes[1:] != sorted_nodes[:-1]]
+    group = np.cumsum(first) - 1
+    starts = np.flatnonzero(first)
+    rank = np.arange(order.size) - starts[group]
+    table = np.full((starts.size, int(rank.max()) + 1), -1, dtype=np.int64)
+    table[group, rank] = order
+    valid = table >= 0
+    dirs = np.where(valid[:, :, None], ends_dir[np.maximum(table, 0)], 0.0)
+    cosines = np.clip(np.einsum("gik,gjk->gij", dirs, dirs), -1.0, 1.0)
+    cosines[~(valid[:, :, None] & valid[:, None, :])] = -1.0
+    k = np.arange(table.shape[1])
+    cosines[:, k, k] = -1.0
+    theta = np.arccos(cosines.max(axis=2))  # smallest angle to another rib
+    with np.errstate(divide="ignore"):
+        lengths = np.where(theta > 0, 0.5 * t / np.tan(0.5 * theta), np.inf)
+    joint = valid & (valid.sum(axis=1) >= 2)[:, None]  # an end alone at its node: 0
+    result[table[joint]] = lengths[joint]
     return result.reshape(-1, 2)
 
 

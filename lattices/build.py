@@ -158,11 +158,11 @@ def build_network(
     M = evaluate_magnetization(geometry, magnetization)
     pieces = network_pieces(geometry, rigid_end_length, joint_model)
     net = rm.Network() if network is None else network
-    ids = np.array([net.add_node(p) for p in geometry.nodes_3d], dtype=np.int64)
-    for k, (a, b) in enumerate(geometry.ribs):
-        _joints.add_rib(net, int(ids[a]), int(ids[b]), pieces[k], material=material,
-                        depth=geometry.cell.depth, elements=int(elements_per_strut),
-                        magnetization=M[k], shear_coefficient=shear_coefficient)
+    ids = net.add_nodes(geometry.nodes_3d)
+    ribs = np.asarray(geometry.ribs, dtype=np.int64).reshape(-1, 2)
+    _joints.add_ribs(net, ids[ribs[:, 0]], ids[ribs[:, 1]], pieces, material=material,
+                     depth=geometry.cell.depth, elements=int(elements_per_strut),
+                     magnetization=M, shear_coefficient=shear_coefficient)
     node_sets = {name: ids[geometry.boundary[name]] for name in BOUNDARY_NAMES}
     node_sets["nodes"] = ids
     return net, node_sets

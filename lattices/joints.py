@@ -82,7 +82,7 @@ __all__ = [
     "MIN_FLEXIBLE", "DEPTH_RESTRAINT_SCALE", "depth_restraint", "restrained_zone_lengths",
     "ROOT_FLEXIBILITY", "TAPER_PIECES",
     "Piece", "check_joint_model", "overlap_lengths", "joint_ends", "joint_angles",
-    "rigid_zone_lengths", "local_widths", "rib_pieces", "add_rib",
+    "rigid_zone_lengths", "local_widths", "rib_pieces", "add_rib", "add_ribs",
 ]
 
 #: c of the root model: O'Donnell's root rotation 16.67 M / (pi E t^2) as an extra length c t
@@ -293,6 +293,21 @@ def rib_pieces(geometry, model: str, *, pieces: int = TAPER_PIECES, polygon=None
     return out
 
 
+def _one_rod(pieces):
+    """(width, (r0, r1), (h0, h1)) when the pieces make one rod with end zones:
+    [rigid] [restrained] flexible [restrained] [rigid], one width; else None."""
+    widths = {p.width for p in pieces if not p.rigid}
+    kinds = "".join("r" if p.rigid else "h" if p.restrained else "f" for p in pieces)
+    if len(widths) != 1 or not re.fullmatch("r?h?fh?r?", kinds):
+        return None
+    r0 = pieces[0].s1 if pieces[0].rigid else 0.0
+    r1 = (pieces[-1].s1 - pieces[-1].s0) if pieces[-1].rigid else 0.0
+    flex = kinds.index("f")  # restrained pieces before and after the flexible one
+    h0 = sum(p.s1 - p.s0 for p in pieces[:flex] if p.restrained)
+    h1 = sum(p.s1 - p.s0 for p in pieces[flex + 1:] if p.restrained)
+    return widths.pop(), (r0, r1), (h0, h1)
+
+
 def add_rib(net: rm.Network, start: int, end: int, pieces, *, material: rm.Material,
             depth: float, elements: int, magnetization, width_scale: float = 1.0,
             shear_coefficient: float = 5.0 / 6.0, normal=(0.0, 0.0, 1.0)) -> list:
@@ -302,20 +317,58 @@ def add_rib(net: rm.Network, start: int, end: int, pieces, *, material: rm.Mater
     elements. Otherwise one rod per piece, the flexible middle with ``elements`` elements, the
     joint pieces with one each. width_scale multiplies every width (0.5: a symmetry half rib).
     Returns the list of rods added."""
-    widths = {p.width for p in pieces if not p.rigid}
-    kinds = "".join("r" if p.rigid else "h" if p.restrained else "f" for p in pieces)
-    if len(widths) == 1 and re.fullmatch("r?h?fh?r?", kinds):
-        # [rigid] [restrained] flexible [restrained] [rigid]: one rod with end zones
-        w = widths.pop() * width_scale
-        sec = rm.RectSection(width=w, depth=depth, shear_coefficient=shear_coefficient)
-        r0 = pieces[0].s1 if pieces[0].rigid else 0.0
-        r1 = (pieces[-1].s1 - pieces[-1].s0) if pieces[-1].rigid else 0.0
-        flex = kinds.index("f")  # restrained pieces before and after the flexible one
-        h0 = sum(p.s1 - p.s0 for p in pieces[:flex] if p.restrained)
-        h1 = sum(p.s1 - p.s0 for p in pieces[flex + 1:] if p.restrained)
-        return [net.add_rod(start, end, section=sec, material=material, elements=int(elements),
-                            normal=normal, magnetization=magnetization, rigid_ends=(r0, r1),
-                            restrained_ends=(h0, h1))]
+    return add_ribs(net, [start], [end], [pieces], material=material, depth=depth,
+                    elements=elements, magnetization=[magnetization],
+                    width_scale=[width_scale], shear_coefficient=shear_coefficient,
+                    normal=normal)[0]
+
+
+def add_ribs(net: rm.Network, starts, ends, pieces, *, material: rm.Material, depth: float,
+             elements: int, magnetization, width_scale=None,
+             shear_coefficient: float = 5.0 / 6.0, normal=(0.0, 0.0, 1.0)) -> list:
+    """:func:`add_rib` for every rib ``k`` (``starts[k]`` to ``ends[k]``, ``pieces[k]``,
+    ``magnetization`` (n, 3) A/m, ``width_scale`` (n,) or None for 1): the same rods in the
+    same order. When every rib is one rod (the rigid-zone models) they are added by one
+    ``Network.add_rods`` call. Returns one list of rods per rib."""
+    n = len(pieces)
+    scale = np.ones(n) if width_scale is None else np.asarray(width_scale, dtype=float)
+    one = [_one_rod(ps) for ps in pieces]
+    if all(o is not None for o in one):
+        sections = {}
+        secs = []
+        for (w, _, _), f in zip(one, scale):
+            key = w * f
+            if key not in sections:
+                sections[key] = rm.RectSection(width=key, depth=depth,
+                                               shear_coefficient=shear_coefficient)
+            secs.append(sections[key])
+        rods = net.add_rods(np.asarray(starts, dtype=np.int64), np.asarray(ends, dtype=np.int64),
+                            section=secs, material=material, elements=int(elements),
+                            normal=normal, magnetization=np.asarray(magnetization, dtype=float),
+                            rigid_ends=np.array([o[1] for o in one], dtype=float),
+                            restrained_ends=np.array([o[2] for o in one], dtype=float))
+        return [[r] for r in rods]
+    out = []
+    for k in range(n):
+        if one[k] is not None:
+            w, ends_k, held = one[k]
+            sec = rm.RectSection(width=w * scale[k], depth=depth,
+                                 shear_coefficient=shear_coefficient)
+            out.append([net.add_rod(int(starts[k]), int(ends[k]), section=sec,
+                                    material=material, elements=int(elements), normal=normal,
+                                    magnetization=magnetization[k], rigid_ends=ends_k,
+                                    restrained_ends=held)])
+            continue
+        out.append(_add_pieces(net, int(starts[k]), int(ends[k]), pieces[k], material=material,
+                               depth=depth, elements=elements, magnetization=magnetization[k],
+                               width_scale=float(scale[k]),
+                               shear_coefficient=shear_coefficient, normal=normal))
+    return out
+
+
+def _add_pieces(net, start, end, pieces, *, material, depth, elements, magnetization,
+                width_scale, shear_coefficient, normal) -> list:
+    """One rod per piece (tapered joints), the longest with ``elements`` elements."""
     Xa, Xb = net.reference_positions[start], net.reference_positions[end]
     L = float(np.linalg.norm(Xb - Xa))
     nodes = [start]

@@ -268,14 +268,13 @@ def mirror_cell_problem(
     pieces = joints.rib_pieces(geometry, model)
     bottom, top = mirror_ribs(geometry, top=top_strain is not None)
     net = rm.Network()
-    ids = np.array([net.add_node(p) for p in geometry.nodes_3d], dtype=np.int64)
-    rib_nodes = []
-    for k, (a, b) in enumerate(geometry.ribs):
-        mirror = k in bottom or k in top
-        rods = joints.add_rib(net, int(ids[a]), int(ids[b]), pieces[k], material=material,
-                              depth=geometry.cell.depth, elements=elements_per_strut,
-                              magnetization=M[k], width_scale=0.5 if mirror else 1.0)
-        rib_nodes.append(sorted({int(n) for r in rods for n in r.nodes}))
+    ids = net.add_nodes(geometry.nodes_3d)
+    ribs = np.asarray(geometry.ribs, dtype=np.int64).reshape(-1, 2)
+    scale = [0.5 if (k in bottom or k in top) else 1.0 for k in range(len(ribs))]
+    added = joints.add_ribs(net, ids[ribs[:, 0]], ids[ribs[:, 1]], pieces, material=material,
+                            depth=geometry.cell.depth, elements=elements_per_strut,
+                            magnetization=M, width_scale=scale)
+    rib_nodes = [sorted({int(n) for r in rods for n in r.nodes}) for rods in added]
     supports.constrain_in_plane(net)
     supports.roller(net, ids[geometry.boundary["left"]], "x", "symmetry")
     bottom_nodes = sorted({n for k in bottom for n in rib_nodes[k]})

@@ -127,7 +127,7 @@ def state_mesh(system, x, R, *, load_factor: float = 0.0, rib_kinds=None,
         "force": np.einsum("eij,ej->ei", T, n_mat),
         "moment": np.einsum("eij,ej->ei", T, m_mat),
         "rod": el.rod_index.astype(np.int64),
-        "rigid_end_zone": np.array(net._rigid, dtype=np.int64),
+        "rigid_end_zone": net._rigid.array.astype(np.int64),
     }
     for k, name in enumerate(STRAIN_NAMES):
         cells[name] = ds[:, k].copy()

@@ -85,25 +85,131 @@ def _finite_vector(name, value, size=3) -> np.ndarray:
     return arr
 
 
-def _frame(tangent: np.ndarray, normal: np.ndarray, where: str) -> np.ndarray:
-    """Reference triad (3, 3), columns d1 = tangent, d2 = d3 x d1, d3 = normal (orthonormalised)."""
-    d1 = tangent / np.linalg.norm(tangent)
-    nn = np.linalg.norm(normal)
-    if nn == 0.0:
-        raise ValueError(f"normal of {where} has zero length")
-    d3 = normal / nn - (normal / nn @ d1) * d1
-    s = np.linalg.norm(d3)
-    if s < 1e-8:
+def _per_rod_rows(name, value, m: int, size: int) -> np.ndarray:
+    """(m, size) float from one vector (size,) for every rod or one row per rod; finite."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a sequence of {size} numbers (or one per rod), got "
+                        f"{value!r}") from None
+    if arr.shape == (size,):
+        arr = np.broadcast_to(arr, (m, size))
+    elif arr.shape != (m, size):
+        what = f"{size} components" if m == 1 else f"{size} components or shape ({m}, {size})"
+        raise ValueError(f"{name} must have {what}, got {value!r}")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        row = arr[int(np.flatnonzero(bad)[0])]
+        raise ValueError(f"{name} must be finite, got {row.tolist()}")
+    return arr
+
+
+def _per_rod(value, kind, name: str, m: int) -> list:
+    """A list of m objects of ``kind`` from one or a sequence of m."""
+    items = [value] * m if isinstance(value, kind) else value
+    if isinstance(items, (list, tuple)) and len(items) == m:
+        for v in items:
+            if not isinstance(v, kind):
+                raise TypeError(f"{name} must be a rodmag {kind.__name__}, got {v!r}")
+        return list(items)
+    if not isinstance(items, (list, tuple)):
+        raise TypeError(f"{name} must be a rodmag {kind.__name__}, got {value!r}")
+    raise ValueError(f"{name} must be one {kind.__name__} or a sequence of {m} (one per rod), "
+                     f"got {len(items)}")
+
+
+def _element_counts(elements, m: int) -> np.ndarray:
+    """(m,) int64 element counts from an int or one per rod, each >= 1."""
+    items = np.broadcast_to(np.asarray(elements, dtype=object), (m,)) \
+        if np.ndim(elements) == 0 else list(elements)
+    if len(items) != m:
+        raise ValueError(f"elements must be an integer or {m} integers (one per rod), got "
+                         f"{len(items)}")
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"elements must be an integer >= 1, got {v!r}")
+    return np.array([int(v) for v in items], dtype=np.int64)
+
+
+def _check_frame_name(frame) -> None:
+    if frame not in ("global", "material"):
         raise ValueError(
-            f"normal {normal.tolist()} of {where} is parallel to the rod (tangent "
-            f"{d1.round(6).tolist()}); give a normal with a component perpendicular to the rod"
+            f"magnetization_frame must be 'global' or 'material', got {frame!r}")
+
+
+def _frames(tangents: np.ndarray, normals: np.ndarray, where) -> np.ndarray:
+    """Reference triads (k, 3, 3), columns d1 = tangent, d2 = d3 x d1, d3 = normal
+    (orthogonalised against d1); ``where(i)`` names row i in errors."""
+    t = np.asarray(tangents, dtype=float)
+    d1 = t / np.sqrt(np.einsum("ij,ij->i", t, t))[:, None]
+    nn = np.sqrt(np.einsum("ij,ij->i", normals, normals))
+    bad = np.flatnonzero(nn == 0.0)
+    if bad.size:
+        raise ValueError(f"normal of {where(int(bad[0]))} has zero length")
+    nu = normals / nn[:, None]
+    d3 = nu - np.einsum("ij,ij->i", nu, d1)[:, None] * d1
+    s = np.sqrt(np.einsum("ij,ij->i", d3, d3))
+    bad = np.flatnonzero(s < 1e-8)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"normal {np.asarray(normals[i]).tolist()} of {where(i)} is parallel to the rod "
+            f"(tangent {d1[i].round(6).tolist()}); give a normal with a component "
+            f"perpendicular to the rod"
         )
-    d3 /= s
-    # d2 = d3 x d1, written out (np.cross costs ~10 us per call, a sizeable part of building
-    # a lattice's network)
-    d2 = np.array([d3[1] * d1[2] - d3[2] * d1[1], d3[2] * d1[0] - d3[0] * d1[2],
-                   d3[0] * d1[1] - d3[1] * d1[0]])
-    return np.column_stack([d1, d2, d3])
+    d3 = d3 / s[:, None]
+    d2 = np.column_stack([d3[:, 1] * d1[:, 2] - d3[:, 2] * d1[:, 1],
+                          d3[:, 2] * d1[:, 0] - d3[:, 0] * d1[:, 2],
+                          d3[:, 0] * d1[:, 1] - d3[:, 1] * d1[:, 0]])
+    return np.stack([d1, d2, d3], axis=2)
+
+
+class _Rows:
+    """A growable stack of equal-shaped rows (amortised O(1) appends): a network's storage.
+
+    ``array`` is a view of the rows so far (callers copy what they keep). Plain arrays keep a
+    large network's memory near its raw size, where per-element Python objects took ten times
+    as much (0.6 GiB for the 100 x 100 array)."""
+
+    __slots__ = ("_data", "n")
+
+    def __init__(self, tail=(), dtype=float):
+        self._data = np.zeros((8, *tail), dtype=dtype)
+        self.n = 0
+
+    def _reserve(self, k: int) -> None:
+        need = self.n + k
+        if need > self._data.shape[0]:
+            grown = np.zeros((max(need, 2 * self._data.shape[0]), *self._data.shape[1:]),
+                             dtype=self._data.dtype)
+            grown[:self.n] = self._data[:self.n]
+            self._data = grown
+
+    def extend(self, rows) -> int:
+        """Append the rows (k, *tail); returns the index of the first one."""
+        rows = np.asarray(rows, dtype=self._data.dtype)
+        k = rows.shape[0]
+        self._reserve(k)
+        first = self.n
+        self._data[first:first + k] = rows
+        self.n += k
+        return first
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i):
+        return self._data[:self.n][i]
+
+    @property
+    def array(self) -> np.ndarray:
+        return self._data[:self.n]
+
+    @classmethod
+    def of(cls, rows, tail, dtype) -> _Rows:
+        out = cls(tail, dtype)
+        out.extend(np.asarray(rows, dtype=dtype).reshape(-1, *tail))
+        return out
 
 
 class Network:
@@ -120,20 +226,23 @@ class Network:
     def __init__(self, *, residual_bending_flexibility: bool = True):
         #: MacNeal's shear-compliance correction of the element (module docstring)
         self.residual_bending_flexibility = bool(residual_bending_flexibility)
-        self._X: list[np.ndarray] = []
-        self._user: list[bool] = []
+        # per node: reference position, added by add_node (not along a rod), supports
+        self._X = _Rows((3,), float)
+        self._user = _Rows((), bool)
+        self._fixed = _Rows((6,), bool)
+        self._value = _Rows((6,), float)  # prescribed values, m / rad per unit load factor
         self.rods: list[Rod] = []
         # per element
-        self._conn: list[tuple[int, int]] = []
-        self._Da: list[np.ndarray] = []
-        self._Db: list[np.ndarray] = []
-        self._rod_of: list[int] = []
-        self._rigid: list[bool] = []
+        self._conn = _Rows((2,), np.int64)
+        self._Da = _Rows((3, 3), float)
+        self._Db = _Rows((3, 3), float)
+        self._rod_of = _Rows((), np.int64)
+        self._rigid = _Rows((), bool)
         #: elements of depth-restrained end zones (plane strain through d3, see add_rod)
-        self._restrained: list[bool] = []
-        self._constraints: dict[tuple[int, int], float] = {}
+        self._restrained = _Rows((), bool)
         self._forces: dict[int, np.ndarray] = {}
         self._ties: dict[int, tuple[int, np.ndarray]] = {}
+        self._element_cache: dict = {}
 
     # ------------------------------------------------------------------ nodes
     @property
@@ -148,15 +257,37 @@ class Network:
 
     @property
     def reference_positions(self) -> np.ndarray:
-        """(n_nodes, 3) float, m."""
-        return np.array(self._X, dtype=float).reshape(-1, 3)
+        """(n_nodes, 3) float, m (a copy)."""
+        return self._X.array.copy()
+
+    def _new_nodes(self, points, user: bool) -> int:
+        """Append nodes (k, 3) m; returns the id of the first."""
+        k = len(points)
+        self._user.extend(np.full(k, user))
+        self._fixed.extend(np.zeros((k, 6), dtype=bool))
+        self._value.extend(np.zeros((k, 6)))
+        return self._X.extend(points)
 
     def add_node(self, position) -> int:
         """Add a node at ``position`` (3,) m; returns its integer id."""
-        p = _finite_vector("node position", position)
-        self._X.append(p)
-        self._user.append(True)
-        return len(self._X) - 1
+        return self._new_nodes(_finite_vector("node position", position)[None, :], True)
+
+    def add_nodes(self, positions) -> np.ndarray:
+        """Add nodes at ``positions`` (k, 3) m, as ``add_node`` for each; returns their ids
+        (k,) int64, consecutive."""
+        try:
+            P = np.asarray(positions, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"node positions must be a (k, 3) array of numbers, got "
+                            f"{positions!r}") from None
+        if P.ndim != 2 or P.shape[1] != 3:
+            raise ValueError(f"node positions must have shape (k, 3), got {P.shape}")
+        bad = ~np.isfinite(P).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"node position {i} must be finite, got {P[i].tolist()}")
+        first = self._new_nodes(P, True)
+        return np.arange(first, first + P.shape[0], dtype=np.int64)
 
     def _check_node(self, node, what="node") -> int:
         if isinstance(node, bool) or not isinstance(node, (int, np.integer)):
@@ -223,126 +354,238 @@ class Network:
         """
         a = self._check_node(start, "start node")
         b = self._check_node(end, "end node")
+        if path is None:
+            return self.add_rods(
+                [a], [b], section=section, material=material, elements=elements,
+                normal=normal, magnetization=magnetization,
+                magnetization_frame=magnetization_frame, rigid_ends=rigid_ends,
+                restrained_ends=restrained_ends, depth_restrained=depth_restrained)[0]
         if a == b:
             raise ValueError(f"a rod needs two different nodes, got start = end = {a}")
-        if not isinstance(section, Section):
-            raise TypeError(f"section must be a rodmag Section, got {section!r}")
-        if not isinstance(material, Material):
-            raise TypeError(f"material must be a rodmag Material, got {material!r}")
-        if (isinstance(elements, bool) or not isinstance(elements, (int, np.integer))
-                or elements < 1):
-            raise ValueError(f"elements must be an integer >= 1, got {elements!r}")
-        n_el = int(elements)
-        total = self.n_elements + n_el + 2  # (+ up to two rigid end zones)
-        check_memory(total * BYTES_PER_ELEMENT,
-                     f"a network of {total} elements ({n_el} in this rod)")
-        if magnetization_frame not in ("global", "material"):
-            raise ValueError(
-                f"magnetization_frame must be 'global' or 'material', got {magnetization_frame!r}"
-            )
+        (section,), (material,) = _per_rod(section, Section, "section", 1), \
+            _per_rod(material, Material, "material", 1)
+        n_el = int(_element_counts(elements, 1)[0])
+        self._check_size(n_el, f"{n_el} in this rod")
+        _check_frame_name(magnetization_frame)
         M = _finite_vector("magnetization", magnetization)
         Xa, Xb = self._X[a], self._X[b]
         where = f"rod {len(self.rods)} (nodes {a}->{b})"
-        if path is None:
-            chord = Xb - Xa
-            length = float(np.linalg.norm(chord))
-            if length == 0.0:
-                raise ValueError(f"nodes {a} and {b} of {where} coincide at {Xa.tolist()}")
-            ends = _finite_vector("rigid_ends", rigid_ends, 2)
-            held = _finite_vector("restrained_ends", restrained_ends, 2)
-            if np.any(ends < 0) or ends.sum() >= length:
-                raise ValueError(
-                    f"rigid_ends {ends.tolist()} of {where} must be non-negative and sum to less "
-                    f"than the rod length {length:.6g} m"
-                )
-            if np.any(held < 0) or (ends + held).sum() >= length:
-                raise ValueError(
-                    f"restrained_ends {held.tolist()} of {where} must be non-negative and, with "
-                    f"the rigid_ends {ends.tolist()}, sum to less than the rod length "
-                    f"{length:.6g} m")
-            # stations: rigid and restrained zones as single elements, the flexible span split
-            # evenly
-            inner = ends + held
-            s = list(np.linspace(inner[0], length - inner[1], n_el + 1))
-            rigid = [False] * n_el
-            restrained = [False] * n_el
-            if held[0] > 0:
-                s = [ends[0]] + s
-                rigid, restrained = [False] + rigid, [True] + restrained
-            if held[1] > 0:
-                s = s + [length - ends[1]]
-                rigid, restrained = rigid + [False], restrained + [True]
-            if ends[0] > 0:
-                s = [0.0] + s
-                rigid, restrained = [True] + rigid, [False] + restrained
-            if ends[1] > 0:
-                s = s + [length]
-                rigid, restrained = rigid + [True], restrained + [False]
-            s = np.array(s)
-            pts = Xa[None, :] + (s / length)[:, None] * chord[None, :]
-            nrm = _finite_vector("normal", normal)
-            frames = [_frame(chord, nrm, where)] * len(pts)
+        pts = np.asarray(path, dtype=float)
+        if pts.ndim != 2 or pts.shape != (n_el + 1, 3):
+            raise ValueError(
+                f"path of {where} must have shape ({n_el + 1}, 3) for {n_el} elements, "
+                f"got {np.shape(path)}"
+            )
+        if not np.all(np.isfinite(pts)):
+            raise ValueError(f"path of {where} must be finite")
+        if np.linalg.norm(pts[0] - Xa) > 1e-12 * (1 + np.linalg.norm(Xa)) or np.linalg.norm(
+            pts[-1] - Xb
+        ) > 1e-12 * (1 + np.linalg.norm(Xb)):
+            raise ValueError(f"path of {where} must start at node {a} and end at node {b}")
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if np.any(seg == 0.0):
+            raise ValueError(f"path of {where} has coincident consecutive points")
+        if any(rigid_ends) or any(restrained_ends):
+            raise ValueError("rigid_ends and restrained_ends are only supported for "
+                             "straight rods")
+        nrm = np.asarray(normal, dtype=float)
+        if nrm.shape == (3,):
+            nrm = np.broadcast_to(nrm, pts.shape)
+        if nrm.shape != pts.shape or not np.all(np.isfinite(nrm)):
+            raise ValueError(f"normal of {where} must be (3,) or ({n_el + 1}, 3) and finite")
+        if tangents is None:
+            tang = np.gradient(pts, axis=0)
         else:
-            pts = np.asarray(path, dtype=float)
-            if pts.ndim != 2 or pts.shape != (n_el + 1, 3):
+            tang = np.asarray(tangents, dtype=float)
+            if tang.shape != pts.shape or not np.all(np.isfinite(tang)):
                 raise ValueError(
-                    f"path of {where} must have shape ({n_el + 1}, 3) for {n_el} elements, "
-                    f"got {np.shape(path)}"
-                )
-            if not np.all(np.isfinite(pts)):
-                raise ValueError(f"path of {where} must be finite")
-            if np.linalg.norm(pts[0] - Xa) > 1e-12 * (1 + np.linalg.norm(Xa)) or np.linalg.norm(
-                pts[-1] - Xb
-            ) > 1e-12 * (1 + np.linalg.norm(Xb)):
-                raise ValueError(f"path of {where} must start at node {a} and end at node {b}")
-            seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-            if np.any(seg == 0.0):
-                raise ValueError(f"path of {where} has coincident consecutive points")
-            if any(rigid_ends) or any(restrained_ends):
-                raise ValueError("rigid_ends and restrained_ends are only supported for "
-                                 "straight rods")
-            rigid = [False] * n_el
-            restrained = [False] * n_el
-            nrm = np.asarray(normal, dtype=float)
-            if nrm.shape == (3,):
-                nrm = np.broadcast_to(nrm, pts.shape)
-            if nrm.shape != pts.shape or not np.all(np.isfinite(nrm)):
-                raise ValueError(f"normal of {where} must be (3,) or ({n_el + 1}, 3) and finite")
-            if tangents is None:
-                tang = np.gradient(pts, axis=0)
-            else:
-                tang = np.asarray(tangents, dtype=float)
-                if tang.shape != pts.shape or not np.all(np.isfinite(tang)):
-                    raise ValueError(
-                        f"tangents of {where} must be finite with shape {pts.shape}, "
-                        f"got {np.shape(tangents)}")
-                if np.any(np.linalg.norm(tang, axis=1) == 0.0):
-                    raise ValueError(f"tangents of {where} must be non-zero")
-            frames = [_frame(tang[i], nrm[i], f"{where}, node {i} of its path")
-                      for i in range(len(pts))]
-        # nodes along the rod
-        ids = [a]
-        for p in pts[1:-1]:
-            self._X.append(p.copy())
-            self._user.append(False)
-            ids.append(len(self._X) - 1)
-        ids.append(b)
-        rod_id = len(self.rods)
-        first = len(self._conn)
-        for i in range(len(ids) - 1):
-            self._conn.append((ids[i], ids[i + 1]))
-            self._Da.append(frames[i])
-            self._Db.append(frames[i + 1])
-            self._rod_of.append(rod_id)
-            self._rigid.append(rigid[i])
-            self._restrained.append(bool(restrained[i] or depth_restrained))
-        rod = Rod(
-            start=a, end=b, nodes=np.array(ids), elements=np.arange(first, len(self._conn)),
-            section=section, material=material, magnetization=M,
-            magnetization_frame=magnetization_frame,
-        )
+                    f"tangents of {where} must be finite with shape {pts.shape}, "
+                    f"got {np.shape(tangents)}")
+            if np.any(np.linalg.norm(tang, axis=1) == 0.0):
+                raise ValueError(f"tangents of {where} must be non-zero")
+        frames = _frames(tang, nrm, lambda i: f"{where}, node {i} of its path")
+        first_node = self._new_nodes(pts[1:-1], False)
+        ids = np.concatenate([[a], np.arange(first_node, first_node + n_el - 1), [b]])
+        first = self._append_elements(ids[:-1], ids[1:], frames[:-1], frames[1:],
+                                      np.full(n_el, len(self.rods)), np.zeros(n_el, bool),
+                                      np.full(n_el, bool(depth_restrained)))
+        rod = Rod(start=a, end=b, nodes=ids.astype(np.int64),
+                  elements=np.arange(first, first + n_el), section=section, material=material,
+                  magnetization=M, magnetization_frame=magnetization_frame)
         self.rods.append(rod)
         return rod
+
+    def add_rods(
+        self,
+        starts,
+        ends,
+        *,
+        section,
+        material,
+        elements=8,
+        normal=(0.0, 0.0, 1.0),
+        magnetization=(0.0, 0.0, 0.0),
+        magnetization_frame: str = "global",
+        rigid_ends=(0.0, 0.0),
+        restrained_ends=(0.0, 0.0),
+        depth_restrained=False,
+    ) -> list[Rod]:
+        """Add straight rods from ``starts[i]`` to ``ends[i]`` in one call: the same rods,
+        node ids and element ids as :meth:`add_rod` called for each ``i`` in turn, in a
+        fraction of the time (a lattice adds its struts this way).
+
+        Parameters
+        ----------
+        starts, ends : (m,) int
+            Node ids.
+        section, material : Section, Material, or a sequence of m of them
+        elements : int or (m,) int >= 1
+            Flexible elements per rod.
+        normal : (3,) or (m, 3)
+            Direction of d3 of each rod (orthogonalised against its chord).
+        magnetization : (3,) or (m, 3) A/m
+        magnetization_frame : {"global", "material"}
+        rigid_ends, restrained_ends : (2,) or (m, 2) m
+            As in :meth:`add_rod`, per rod.
+        depth_restrained : bool or (m,) bool
+
+        Returns
+        -------
+        list of Rod
+            The m rods, in order.
+        """
+        S = self._node_ids(starts, "start node")
+        E = self._node_ids(ends, "end node")
+        if S.shape != E.shape:
+            raise ValueError(f"starts and ends must have the same length, got {S.size} and "
+                             f"{E.size}")
+        m = S.size
+        if m == 0:
+            return []
+        r0 = len(self.rods)
+
+        def where(i):
+            return f"rod {r0 + i} (nodes {S[i]}->{E[i]})"
+
+        same = np.flatnonzero(S == E)
+        if same.size:
+            raise ValueError(f"a rod needs two different nodes, got start = end = "
+                             f"{S[same[0]]}")
+        sections = _per_rod(section, Section, "section", m)
+        materials = _per_rod(material, Material, "material", m)
+        n_el = _element_counts(elements, m)
+        self._check_size(int(n_el.sum()) + 2 * (m - 1),
+                         f"{int(n_el[0])} in this rod" if m == 1 else
+                         f"{int(n_el.sum())} in these {m} rods")
+        _check_frame_name(magnetization_frame)
+        M = _per_rod_rows("magnetization", magnetization, m, 3)
+        X = self._X.array
+        Xa, Xb = X[S], X[E]
+        chord = Xb - Xa
+        length = np.sqrt(np.einsum("ij,ij->i", chord, chord))
+        bad = np.flatnonzero(length == 0.0)
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"nodes {S[i]} and {E[i]} of {where(i)} coincide at "
+                             f"{Xa[i].tolist()}")
+        z = _per_rod_rows("rigid_ends", rigid_ends, m, 2)
+        h = _per_rod_rows("restrained_ends", restrained_ends, m, 2)
+        bad = np.flatnonzero((z < 0).any(axis=1) | (z.sum(axis=1) >= length))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"rigid_ends {z[i].tolist()} of {where(i)} must be non-negative and sum to less "
+                f"than the rod length {length[i]:.6g} m")
+        bad = np.flatnonzero((h < 0).any(axis=1) | ((z + h).sum(axis=1) >= length))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"restrained_ends {h[i].tolist()} of {where(i)} must be non-negative and, with "
+                f"the rigid_ends {z[i].tolist()}, sum to less than the rod length "
+                f"{length[i]:.6g} m")
+        nrm = _per_rod_rows("normal", normal, m, 3)
+        frames = _frames(chord, nrm, where)
+        held_all = np.broadcast_to(np.asarray(depth_restrained, dtype=bool), (m,))
+        # stations along each rod: [0] [rigid] flexible span split evenly [restrained] [L]
+        # (rigid and restrained zones one element each)
+        z0, z1 = (z[:, 0] > 0).astype(np.int64), (z[:, 1] > 0).astype(np.int64)
+        h0, h1 = (h[:, 0] > 0).astype(np.int64), (h[:, 1] > 0).astype(np.int64)
+        lead = z0 + h0
+        c = lead + n_el + 1 + h1 + z1  # stations per rod
+        rod = np.repeat(np.arange(m), c)
+        start = np.cumsum(c) - c
+        j = np.arange(rod.size) - start[rod]  # station index within its rod
+        inner0, inner1 = (z + h)[:, 0], (z + h)[:, 1]
+        step = (length - inner1 - inner0) / n_el  # as np.linspace(inner0, L - inner1, n + 1)
+        flex = j - lead[rod]
+        s = flex * step[rod] + inner0[rod]
+        s[flex == n_el[rod]] = (length - inner1)[rod[flex == n_el[rod]]]
+        before = flex < 0
+        s[before] = np.where(j[before] == 0, 0.0, z[rod[before], 0])
+        after = flex > n_el[rod]
+        s[after] = np.where(j[after] == c[rod[after]] - 1, length[rod[after]],
+                            (length - z[:, 1])[rod[after]])
+        pts = Xa[rod] + (s / length[rod])[:, None] * chord[rod]
+        interior = (j > 0) & (j < c[rod] - 1)
+        first_node = self._new_nodes(pts[interior], False)
+        ids = np.empty(rod.size, dtype=np.int64)
+        ids[interior] = np.arange(first_node, first_node + int(interior.sum()))
+        ids[start] = S
+        ids[start + c - 1] = E
+        # element t runs from station t to t + 1 of the same rod
+        is_el = j < c[rod] - 1
+        el_rod, je = rod[is_el], j[is_el]
+        k = (c - 1)[el_rod]
+        rigid = ((z0[el_rod] == 1) & (je == 0)) | ((z1[el_rod] == 1) & (je == k - 1))
+        restrained = (((h0[el_rod] == 1) & (je == z0[el_rod]))
+                      | ((h1[el_rod] == 1) & (je == k - 1 - z1[el_rod])) | held_all[el_rod])
+        F = frames[el_rod]
+        first = self._append_elements(ids[:-1][is_el[:-1]], ids[1:][is_el[:-1]], F, F,
+                                      r0 + el_rod, rigid, restrained)
+        el_start = first + np.cumsum(c - 1) - (c - 1)
+        out = []
+        for i in range(m):
+            out.append(Rod(start=int(S[i]), end=int(E[i]),
+                           nodes=ids[start[i]:start[i] + c[i]].copy(),
+                           elements=np.arange(el_start[i], el_start[i] + c[i] - 1),
+                           section=sections[i], material=materials[i], magnetization=M[i].copy(),
+                           magnetization_frame=magnetization_frame))
+        self.rods.extend(out)
+        return out
+
+    def _node_ids(self, nodes, what: str) -> np.ndarray:
+        """(k,) int64 node ids, each checked to exist (errors as ``_check_node``)."""
+        if isinstance(nodes, (int, np.integer)) and not isinstance(nodes, bool):
+            return np.array([self._check_node(nodes, what)], dtype=np.int64)
+        arr = np.asarray(nodes)
+        if arr.ndim == 0:
+            return np.array([self._check_node(arr.item(), what)], dtype=np.int64)
+        arr = arr.ravel()
+        if arr.size and (arr.dtype == bool or not np.issubdtype(arr.dtype, np.integer)):
+            bad = next((v for v in arr.tolist() if isinstance(v, bool)
+                        or not isinstance(v, int)), arr.tolist()[0])
+            raise TypeError(f"{what} must be an integer node id, got {bad!r}")
+        n = len(self._X)
+        if arr.size and (arr.min() < 0 or arr.max() >= n):
+            bad = int(arr[(arr < 0) | (arr >= n)][0])
+            raise ValueError(f"{what} {bad} does not exist (valid ids: 0 to {n - 1})")
+        return arr.astype(np.int64)
+
+    def _check_size(self, new_elements: int, detail: str) -> None:
+        total = self.n_elements + new_elements + 2  # (+ up to two rigid end zones)
+        check_memory(total * BYTES_PER_ELEMENT, f"a network of {total} elements ({detail})")
+
+    def _append_elements(self, a, b, Da, Db, rod_of, rigid, restrained) -> int:
+        """Append elements (connectivity a -> b, reference triads, flags); returns the id of
+        the first."""
+        self._element_cache.clear()
+        first = self._conn.extend(np.column_stack([a, b]))
+        self._Da.extend(Da)
+        self._Db.extend(Db)
+        self._rod_of.extend(rod_of)
+        self._rigid.extend(rigid)
+        self._restrained.extend(restrained)
+        return first
 
     # ------------------------------------------------------------------ supports
     def _components(self, components) -> list[int]:
@@ -376,23 +619,16 @@ class Network:
         """Fix components of a node (all six if none are named), e.g. ``fix(a, "x", "ry")``;
         ``node`` may also be a sequence of node ids (the same components on each)."""
         comps = self._components(components)
-        if isinstance(node, (int, np.integer)):
-            nodes = [self._check_node(node)]
+        if isinstance(node, (int, np.integer)) or np.ndim(node) == 0:
+            nodes = np.array([self._check_node(node)], dtype=np.int64)
         else:
-            arr = np.asarray(node).ravel()
-            if arr.dtype == bool or not np.issubdtype(arr.dtype, np.integer):
-                bad = next((v for v in arr.tolist() if isinstance(v, bool)
-                            or not isinstance(v, int)), arr.tolist()[:1])
-                raise TypeError(f"node must be an integer node id, got {bad!r}")
-            if arr.size and (arr.min() < 0 or arr.max() >= len(self._X)):
-                bad = int(arr[(arr < 0) | (arr >= len(self._X))][0])
-                raise ValueError(f"node {bad} does not exist (valid ids: 0 to "
-                                 f"{len(self._X) - 1})")
-            nodes = arr.tolist()
-        tied = self._ties.keys() & set(nodes) if self._ties else ()
+            nodes = self._node_ids(node, "node")
+        tied = self._ties.keys() & set(nodes.tolist()) if self._ties else ()
         if tied:
             self._not_tied(min(tied))
-        self._constraints.update({(n, c): 0.0 for n in nodes for c in comps})
+        ix = np.ix_(nodes, comps)
+        self._fixed.array[ix] = True
+        self._value.array[ix] = 0.0
 
     def clamp(self, node: int) -> None:
         """Fix all six degrees of freedom of a node."""
@@ -423,7 +659,8 @@ class Network:
         if not math.isfinite(v):
             raise ValueError(
                 f"prescribed value for node {n} {component!r} must be finite, got {value!r}")
-        self._constraints[(n, c)] = v
+        self._fixed.array[n, c] = True
+        self._value.array[n, c] = v
 
     def tie(self, node: int, master: int, offset=(0.0, 0.0, 0.0)) -> None:
         """Tie a node to a master node: equal rotations, ``u_node = u_master + lam * offset``.
@@ -438,7 +675,7 @@ class Network:
             raise ValueError(f"cannot tie node {n} to itself")
         if n in self._ties:
             raise ValueError(f"node {n} is already tied to node {self._ties[n][0]}")
-        if any(k[0] == n for k in self._constraints):
+        if self._fixed.array[n].any():
             raise ValueError(f"node {n} has fixed or prescribed components; it cannot be tied")
         # resolve chains and reject cycles
         seen = {n}
@@ -476,12 +713,7 @@ class Network:
     # ------------------------------------------------------------------ compiled arrays
     def constraint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(constrained (n_nodes, 6) bool, prescribed values (n_nodes, 6) float, m / rad)."""
-        fixed = np.zeros((self.n_nodes, 6), dtype=bool)
-        value = np.zeros((self.n_nodes, 6))
-        for (n, c), v in self._constraints.items():
-            fixed[n, c] = True
-            value[n, c] = v
-        return fixed, value
+        return self._fixed.array.copy(), self._value.array.copy()
 
     def load_array(self) -> np.ndarray:
         """Nodal dead loads (n_nodes, 6) float: force (N), then moment (N m)."""
@@ -503,10 +735,14 @@ class Network:
         n_el = self.n_elements
         if n_el == 0:
             raise ValueError("the network has no rods")
-        X = self.reference_positions
-        conn = np.array(self._conn, dtype=np.int64).reshape(-1, 2)
-        Da = np.array(self._Da).reshape(-1, 3, 3)
-        Db = np.array(self._Db).reshape(-1, 3, 3)
+        key = (magnetic_model, self.residual_bending_flexibility, n_el, len(self.rods))
+        cached = self._element_cache.get(key)
+        if cached is not None:
+            return cached
+        X = self._X.array
+        conn = self._conn.array.copy()
+        Da = self._Da.array.copy()
+        Db = self._Db.array.copy()
         # reference strains (E1-E2 at the reference state, with unit lengths): rho0, psi0
         ref = np.empty((n_el, 6))
         _element_strains(conn, X, np.broadcast_to(np.eye(3), (X.shape[0], 3, 3)).copy(),
@@ -515,12 +751,16 @@ class Network:
         psi0 = np.ascontiguousarray(ref[:, 3:])
         L0 = np.sqrt(np.einsum("ei,ei->e", rho0, rho0))
         # per-rod constants, broadcast to the elements
-        rod_of = np.array(self._rod_of, dtype=np.int64)
-        per_rod = [stiffness_from(r.section, r.material) for r in self.rods]
-        factor = np.where(np.array(self._rigid), RIGID_ZONE_FACTOR, 1.0)[:, None]
+        rod_of = self._rod_of.array.copy()
+        stiffness = {}  # one per distinct (section, material): a lattice repeats a few
+        per_rod = [stiffness.get((r.section, r.material))
+                   or stiffness.setdefault((r.section, r.material),
+                                           stiffness_from(r.section, r.material))
+                   for r in self.rods]
+        factor = np.where(self._rigid.array, RIGID_ZONE_FACTOR, 1.0)[:, None]
         CN = factor * np.array([c[0] for c in per_rod])[rod_of]
         CM = factor * np.array([c[1] for c in per_rod])[rod_of]
-        held = np.array(self._restrained, dtype=bool)
+        held = self._restrained.array
         if held.any():  # plane strain through d3: E -> E / (1 - nu^2) for EA and E I3
             nu = np.array([r.material.poisson_ratio for r in self.rods])[rod_of]
             f = 1.0 / (1.0 - nu[held] ** 2)
@@ -541,20 +781,25 @@ class Network:
         if magnetic_model == "continuum":
             axial = mc[:, 0].copy()
             mc[:, 0] = 0.0
-        return ElementArrays(
+        out = ElementArrays(
             connectivity=conn, reference_triad_a=Da, reference_triad_b=Db, reference_length=L0,
             reference_relative_translation=rho0, reference_relative_rotation=psi0,
             stretch_shear_stiffness=CN, bend_twist_stiffness=CM, carried_magnetic_moment=mc,
             axial_magnetic_moment=axial, rod_index=rod_of,
         )
+        # kept for the next solve of this network (read-only: shared between systems)
+        for a in out:
+            a.flags.writeable = False
+        self._element_cache[key] = out
+        return out
 
     # ------------------------------------------------------------------ notebook and files
     def __repr__(self) -> str:
-        n_rigid = int(sum(self._rigid))
-        prescribed = sum(1 for v in self._constraints.values() if v != 0.0)
+        n_rigid = int(self._rigid.array.sum())
+        prescribed = int(np.count_nonzero(self._value.array))
         lines = [f"Network: {self.n_nodes} nodes, {len(self.rods)} rods, {self.n_elements} "
                  f"elements ({n_rigid} rigid end zones)",
-                 f"  supports: {len(self._constraints)} constrained dofs ({prescribed} "
+                 f"  supports: {int(self._fixed.array.sum())} constrained dofs ({prescribed} "
                  f"prescribed non-zero), {len(self._ties)} tied nodes; loads on "
                  f"{len(self._forces)} nodes"]
         if self.n_nodes:
@@ -589,8 +834,8 @@ class Network:
         """
         if self.n_elements == 0:
             raise ValueError("the network has no rods to plot")
-        conn = np.array(self._conn, dtype=np.int64).reshape(-1, 2)
-        rod_of = np.array(self._rod_of)
+        conn = self._conn.array.copy()
+        rod_of = self._rod_of.array.copy()
         B = field if field is None or isinstance(field, (list, tuple, np.ndarray)) \
             else uniform_field_vector(field)
         return draw_network(self.reference_positions, conn, ax=ax, scale=scale, unit=unit,
@@ -624,15 +869,17 @@ class Network:
                       "tie offset": "m (per unit load factor)"},
             "residual_bending_flexibility": self.residual_bending_flexibility,
             "nodes": {"positions": fl(self.reference_positions),
-                      "added_by_user": [bool(u) for u in self._user]},
+                      "added_by_user": self._user.array.tolist()},
             "rods": rods,
-            "elements": {"connectivity": [[int(a), int(b)] for a, b in self._conn],
-                         "rod": [int(i) for i in self._rod_of],
-                         "rigid_end_zone": [bool(v) for v in self._rigid],
-                         "restrained_zone": [bool(v) for v in self._restrained],
-                         "reference_triad_a": fl(self._Da), "reference_triad_b": fl(self._Db)},
-            "constraints": [{"node": int(n), "dof": DOF_NAMES[c], "value": float(v)}
-                            for (n, c), v in self._constraints.items()],
+            "elements": {"connectivity": self._conn.array.tolist(),
+                         "rod": self._rod_of.array.tolist(),
+                         "rigid_end_zone": self._rigid.array.tolist(),
+                         "restrained_zone": self._restrained.array.tolist(),
+                         "reference_triad_a": fl(self._Da.array),
+                         "reference_triad_b": fl(self._Db.array)},
+            "constraints": [{"node": int(n), "dof": DOF_NAMES[c],
+                             "value": float(self._value.array[n, c])}
+                            for n, c in zip(*np.nonzero(self._fixed.array))],
             "loads": [{"node": int(n), "force": fl(f[:3]), "moment": fl(f[3:])}
                       for n, f in self._forces.items()],
             "ties": [{"node": int(n), "master": int(m), "offset": fl(o)}
@@ -719,16 +966,21 @@ class Network:
             if not 0 <= node < n:
                 raise ValueError(f"{where}: node {node} of a support, load or tie does not "
                                  f"exist (valid ids: 0 to {n - 1})")
-        net._X = [p.copy() for p in X]
-        net._user = user
+        net._X = _Rows.of(X, (3,), float)
+        net._user = _Rows.of(user, (), bool)
+        fixed, value = np.zeros((n, 6), dtype=bool), np.zeros((n, 6))
+        for (node, c), v in constraints.items():
+            fixed[node, c] = True
+            value[node, c] = v
+        net._fixed = _Rows.of(fixed, (6,), bool)
+        net._value = _Rows.of(value, (6,), float)
         net.rods = rods
-        net._conn = conn
-        net._Da = [d.copy() for d in Da]
-        net._Db = [d.copy() for d in Db]
-        net._rod_of = rod_of
-        net._rigid = rigid
-        net._restrained = restrained
-        net._constraints = constraints
+        net._conn = _Rows.of(conn, (2,), np.int64)
+        net._Da = _Rows.of(Da, (3, 3), float)
+        net._Db = _Rows.of(Db, (3, 3), float)
+        net._rod_of = _Rows.of(rod_of, (), np.int64)
+        net._rigid = _Rows.of(rigid, (), bool)
+        net._restrained = _Rows.of(restrained, (), bool)
         net._forces = forces
         net._ties = ties
         return net

@@ -1,0 +1,137 @@
+"""Network.add_rods / add_nodes against add_rod / add_node one at a time, the growable
+storage, and the element arrays kept between solves."""
+
+import numpy as np
+import pytest
+
+import rodmag as rm
+
+MAT = rm.Material.from_young_poisson(2.0e6, 0.45)
+
+
+def _sections():
+    return [rm.RectSection(width=w, depth=1e-3) for w in (0.5e-3, 0.8e-3, 1.1e-3)]
+
+
+def _points(rng, n):
+    return rng.normal(size=(n, 3)) * 1e-2
+
+
+def _rod_args(rng, m, n_nodes):
+    starts = rng.integers(0, n_nodes, m)
+    ends = (starts + 1 + rng.integers(0, n_nodes - 1, m)) % n_nodes
+    secs = _sections()
+    return dict(
+        starts=starts, ends=ends,
+        section=[secs[i % 3] for i in range(m)],
+        elements=rng.integers(1, 6, m),
+        normal=rng.normal(size=(m, 3)),
+        magnetization=rng.normal(size=(m, 3)) * 1e5,
+        # every combination of rigid and restrained zones, present or not
+        rigid_ends=np.column_stack([(np.arange(m) % 2) * 1e-4, (np.arange(m) // 2 % 2) * 2e-4]),
+        restrained_ends=np.column_stack([(np.arange(m) // 4 % 2) * 3e-4,
+                                         (np.arange(m) // 8 % 2) * 1e-4]),
+        depth_restrained=np.arange(m) % 3 == 0,
+    )
+
+
+def _one_by_one(X, args):
+    net = rm.Network()
+    for p in X:
+        net.add_node(p)
+    m = len(args["starts"])
+    rods = [net.add_rod(int(args["starts"][i]), int(args["ends"][i]),
+                        section=args["section"][i], material=MAT,
+                        elements=int(args["elements"][i]), normal=args["normal"][i],
+                        magnetization=args["magnetization"][i],
+                        rigid_ends=args["rigid_ends"][i],
+                        restrained_ends=args["restrained_ends"][i],
+                        depth_restrained=bool(args["depth_restrained"][i]))
+            for i in range(m)]
+    return net, rods
+
+
+def test_add_rods_equals_add_rod_in_turn():
+    rng = np.random.default_rng(3)
+    X = _points(rng, 12)
+    args = _rod_args(rng, 32, len(X))
+    ref, ref_rods = _one_by_one(X, args)
+    net = rm.Network()
+    ids = net.add_nodes(X)
+    assert ids.tolist() == list(range(12))
+    rods = net.add_rods(material=MAT, **args)
+    assert net.n_nodes == ref.n_nodes and net.n_elements == ref.n_elements
+    np.testing.assert_array_equal(net.reference_positions, ref.reference_positions)
+    for r, q in zip(rods, ref_rods):
+        assert r.start == q.start and r.end == q.end and r.section == q.section
+        np.testing.assert_array_equal(r.nodes, q.nodes)
+        np.testing.assert_array_equal(r.elements, q.elements)
+        np.testing.assert_array_equal(r.magnetization, q.magnetization)
+    for a, b in zip(net.element_arrays(), ref.element_arrays()):
+        np.testing.assert_array_equal(a, b)
+    assert net.to_dict() == ref.to_dict()
+
+
+def test_add_rods_zones_are_where_add_rod_puts_them():
+    """A rod with both rigid and both restrained zones: stations 0, z0, z0+h0, ..., L."""
+    net = rm.Network()
+    a, b = net.add_nodes([[0, 0, 0], [10e-3, 0, 0]])
+    (rod,) = net.add_rods([a], [b], section=_sections()[0], material=MAT, elements=4,
+                          rigid_ends=[1e-3, 2e-3], restrained_ends=[0.5e-3, 1e-3])
+    x = net.reference_positions[rod.nodes, 0]
+    np.testing.assert_allclose(x, [0, 1e-3, 1.5e-3, 2.875e-3, 4.25e-3, 5.625e-3, 7e-3, 8e-3,
+                                   10e-3], atol=1e-15)
+    d = net.to_dict()["elements"]
+    assert d["rigid_end_zone"] == [True] + [False] * 6 + [True]
+    assert d["restrained_zone"] == [False, True] + [False] * 4 + [True, False]
+
+
+def test_add_rods_errors_name_the_rod():
+    net = rm.Network()
+    net.add_nodes(np.eye(3) * 1e-2)
+    sec = _sections()[0]
+    with pytest.raises(ValueError, match=r"rod 1 \(nodes 1->2\)"):
+        net.add_rods([0, 1], [1, 2], section=sec, material=MAT,
+                     rigid_ends=[[0, 0], [0.02, 0.0]])
+    with pytest.raises(ValueError, match="end node 7 does not exist"):
+        net.add_rods([0, 1], [1, 7], section=sec, material=MAT)
+    with pytest.raises(ValueError, match="start = end = 2"):
+        net.add_rods([0, 2], [1, 2], section=sec, material=MAT)
+    with pytest.raises(ValueError, match=r"normal \[1.0, -1.0, 0.0\] of rod 0"):
+        net.add_rods([0], [1], section=sec, material=MAT, normal=[1, -1, 0])
+    with pytest.raises(ValueError, match="one Section or a sequence of 2"):
+        net.add_rods([0, 1], [1, 2], section=[sec], material=MAT)
+    with pytest.raises(ValueError, match="elements must be an integer >= 1, got 0"):
+        net.add_rods([0, 1], [1, 2], section=sec, material=MAT, elements=[3, 0])
+    with pytest.raises(ValueError, match=r"magnetization must have 3 components or shape"):
+        net.add_rods([0, 1], [1, 2], section=sec, material=MAT, magnetization=np.ones((3, 3)))
+    with pytest.raises(ValueError, match="node position 1 must be finite"):
+        net.add_nodes([[0, 0, 0], [np.nan, 0, 0]])
+    assert net.n_elements == 0 and len(net.rods) == 0  # nothing half-added
+
+
+def test_storage_grows_and_element_arrays_follow_the_network():
+    net = rm.Network()
+    sec = _sections()[1]
+    prev = net.add_node([0, 0, 0])
+    for k in range(1, 40):  # past several doublings of the storage
+        nxt = net.add_node([k * 1e-3, 0, 0])
+        net.add_rod(prev, nxt, section=sec, material=MAT, elements=2)
+        prev = nxt
+        el = net.element_arrays()
+        assert el.connectivity.shape == (2 * k, 2)
+    assert net.element_arrays() is net.element_arrays()  # kept between solves
+    assert not net.element_arrays().reference_length.flags.writeable
+    rigid = net.element_arrays("rotation")
+    net.residual_bending_flexibility = False
+    bare = net.element_arrays("rotation")
+    assert bare is not rigid
+    assert np.all(bare.stretch_shear_stiffness[:, 1] > rigid.stretch_shear_stiffness[:, 1])
+    net.fix(0)
+    net.fix(np.arange(5, 8), "y", "rz")
+    net.prescribe(3, "x", 1e-4)
+    fixed, value = net.constraint_arrays()
+    assert fixed.sum() == 6 + 3 * 2 + 1 and value[3, 0] == 1e-4
+    back = rm.Network.from_dict(net.to_dict())
+    for p, q in zip(back.constraint_arrays(), (fixed, value)):
+        np.testing.assert_array_equal(p, q)
