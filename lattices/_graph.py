@@ -12,6 +12,8 @@ Nothing here knows about a particular lattice family.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 #: rib kind labels (the values of :class:`lattices.cells.RibKind`)
@@ -93,19 +95,12 @@ def merge_points(points: np.ndarray, tol: float):
         ``points[i]`` became ``unique[index[i]]``.
     """
     n = len(points)
-    parent = np.arange(n)
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, j in cKDTree(points).query_pairs(tol, output_type="ndarray"):
-        ri, rj = find(i), find(j)
-        if ri != rj:
-            parent[max(ri, rj)] = min(ri, rj)
-    roots = np.array([find(i) for i in range(n)], dtype=np.int64)
+    pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
+    graph = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    first = np.full(label.max() + 1 if n else 0, n, dtype=np.int64)
+    np.minimum.at(first, label, np.arange(n))
+    roots = first[label]  # the lowest index of each cluster represents it
     reps, index = np.unique(roots, return_inverse=True)
     return points[reps].copy(), index.reshape(-1)
 

@@ -33,7 +33,8 @@ from .cylinder import CYLINDER_BOUNDARY_NAMES, CylinderGeometry
 from .magnetization import evaluate_magnetization
 from .tiling import BOUNDARY_NAMES, LatticeGeometry
 
-__all__ = ["build_network", "build_cylinder_network", "rigid_end_lengths", "network_pieces"]
+__all__ = ["build_network", "build_cylinder_network", "rigid_end_lengths", "network_pieces",
+           "network_zones"]
 
 
 def rigid_end_lengths(geometry: LatticeGeometry, rigid_end_length=0.0) -> np.ndarray:
@@ -80,26 +81,30 @@ def _explicit_rigid(rigid_end_length) -> bool:
         return True  # rigid_end_lengths raises the clear error
 
 
-def network_pieces(geometry: LatticeGeometry, rigid_end_length=None, joint_model=None) -> list:
-    """The rods of every rib (:func:`lattices.joints.rib_pieces`) for the builders' joint
-    arguments (see the module docstring)."""
+def network_zones(geometry: LatticeGeometry, rigid_end_length=None, joint_model=None):
+    """``(rigid, restrained)`` end zones (n_ribs, 2) m of every rib for the builders' joint
+    arguments (see the module docstring), or None for the ``"tapered"`` joints (pieces of
+    several widths: :func:`network_pieces`)."""
     if _explicit_rigid(rigid_end_length):
         if joint_model is not None:
             raise ValueError(
                 f"give either rigid_end_length (got {rigid_end_length!r}) or joint_model "
                 f"(got {joint_model!r}), not both")
         ends = rigid_end_lengths(geometry, rigid_end_length)
-        t, L = geometry.cell.t, geometry.rib_lengths
-        out = []
-        for k in range(geometry.n_ribs):
-            ps = [_joints.Piece(0.0, float(ends[k, 0]), t, True)] if ends[k, 0] > 0 else []
-            ps.append(_joints.Piece(float(ends[k, 0]), float(L[k] - ends[k, 1]), t, False))
-            if ends[k, 1] > 0:
-                ps.append(_joints.Piece(float(L[k] - ends[k, 1]), float(L[k]), t, True))
-            out.append(ps)
-        return out
-    model = _joints.DEFAULT_JOINT_MODEL if joint_model is None else joint_model
-    return _joints.rib_pieces(geometry, _joints.check_joint_model(model))
+        return ends, np.zeros_like(ends)
+    model = _joints.check_joint_model(
+        _joints.DEFAULT_JOINT_MODEL if joint_model is None else joint_model)
+    return None if model == "tapered" else _joints.rib_zones(geometry, model)
+
+
+def network_pieces(geometry: LatticeGeometry, rigid_end_length=None, joint_model=None) -> list:
+    """The rods of every rib (:func:`lattices.joints.rib_pieces`) for the builders' joint
+    arguments (see the module docstring)."""
+    zones = network_zones(geometry, rigid_end_length, joint_model)
+    if zones is None:
+        return _joints.rib_pieces(geometry, "tapered")
+    return _joints.zone_pieces(*zones, np.asarray(geometry.rib_lengths, dtype=float),
+                               geometry.cell.t)
 
 
 def build_network(
@@ -156,13 +161,18 @@ def build_network(
     ):
         raise ValueError(f"elements_per_strut must be an int >= 1, got {elements_per_strut!r}")
     M = evaluate_magnetization(geometry, magnetization)
-    pieces = network_pieces(geometry, rigid_end_length, joint_model)
+    zones = network_zones(geometry, rigid_end_length, joint_model)
     net = rm.Network() if network is None else network
     ids = net.add_nodes(geometry.nodes_3d)
     ribs = np.asarray(geometry.ribs, dtype=np.int64).reshape(-1, 2)
-    _joints.add_ribs(net, ids[ribs[:, 0]], ids[ribs[:, 1]], pieces, material=material,
-                     depth=geometry.cell.depth, elements=int(elements_per_strut),
-                     magnetization=M, shear_coefficient=shear_coefficient)
+    kw = dict(material=material, depth=geometry.cell.depth, elements=int(elements_per_strut),
+              magnetization=M, shear_coefficient=shear_coefficient)
+    if zones is None:
+        _joints.add_ribs(net, ids[ribs[:, 0]], ids[ribs[:, 1]],
+                         _joints.rib_pieces(geometry, "tapered"), **kw)
+    else:
+        _joints.add_zoned_ribs(net, ids[ribs[:, 0]], ids[ribs[:, 1]], *zones,
+                               width=geometry.cell.t, **kw)
     node_sets = {name: ids[geometry.boundary[name]] for name in BOUNDARY_NAMES}
     node_sets["nodes"] = ids
     return net, node_sets

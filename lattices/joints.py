@@ -82,7 +82,8 @@ __all__ = [
     "MIN_FLEXIBLE", "DEPTH_RESTRAINT_SCALE", "depth_restraint", "restrained_zone_lengths",
     "ROOT_FLEXIBILITY", "TAPER_PIECES",
     "Piece", "check_joint_model", "overlap_lengths", "joint_ends", "joint_angles",
-    "rigid_zone_lengths", "local_widths", "rib_pieces", "add_rib", "add_ribs",
+    "rigid_zone_lengths", "local_widths", "rib_pieces", "rib_zones", "zone_pieces", "add_rib",
+    "add_ribs", "add_zoned_ribs",
 ]
 
 #: c of the root model: O'Donnell's root rotation 16.67 M / (pi E t^2) as an extra length c t
@@ -228,6 +229,44 @@ def local_widths(geometry, rib: int, s, polygon=None) -> np.ndarray:
     return np.array(out)
 
 
+def rib_zones(geometry, model: str):
+    """Rigid and depth-restrained end zones of every rib under a rigid-zone ``model`` (all
+    but ``"tapered"``): ``(rigid, restrained)``, each (n_ribs, 2) float, m."""
+    check_joint_model(model)
+    if model == "tapered":
+        raise ValueError("joint_model='tapered' has no end zones; use rib_pieces")
+    L = np.asarray(geometry.rib_lengths, dtype=float)
+    z = rigid_zone_lengths(geometry, model)
+    too_long = z.sum(axis=1) >= L
+    if np.any(too_long):
+        r = int(np.flatnonzero(too_long)[0])
+        raise ValueError(f"joint_model={model!r}: rigid end zones {z[r].tolist()} m of rib "
+                         f"{r} leave no flexible length (rib length {L[r]!r} m)")
+    return z, restrained_zone_lengths(geometry, model, rigid=z)
+
+
+def zone_pieces(rigid, restrained, lengths, t: float) -> list:
+    """The :class:`Piece` lists of ribs of width ``t`` with end zones ``rigid`` and
+    ``restrained`` (n_ribs, 2) m and lengths (n_ribs,) m."""
+    z, h = rigid, restrained
+    out = []
+    for k in range(len(lengths)):
+        a0, a1 = float(z[k, 0]), float(z[k, 0] + h[k, 0])
+        b1, b0 = float(lengths[k] - z[k, 1]), float(lengths[k] - z[k, 1] - h[k, 1])
+        ps = []
+        if z[k, 0] > 0:
+            ps.append(Piece(0.0, a0, t, True))
+        if h[k, 0] > 0:
+            ps.append(Piece(a0, a1, t, False, True))
+        ps.append(Piece(a1, b0, t, False))
+        if h[k, 1] > 0:
+            ps.append(Piece(b0, b1, t, False, True))
+        if z[k, 1] > 0:
+            ps.append(Piece(b1, float(lengths[k]), t, True))
+        out.append(ps)
+    return out
+
+
 def rib_pieces(geometry, model: str, *, pieces: int = TAPER_PIECES, polygon=None):
     """The rods of every rib under ``model``: list (one per rib) of lists of :class:`Piece`."""
     check_joint_model(model)
@@ -235,28 +274,8 @@ def rib_pieces(geometry, model: str, *, pieces: int = TAPER_PIECES, polygon=None
     L = np.asarray(geometry.rib_lengths, dtype=float)
     out = []
     if model != "tapered":
-        z = rigid_zone_lengths(geometry, model)
-        too_long = z.sum(axis=1) >= L
-        if np.any(too_long):
-            r = int(np.flatnonzero(too_long)[0])
-            raise ValueError(f"joint_model={model!r}: rigid end zones {z[r].tolist()} m of rib "
-                             f"{r} leave no flexible length (rib length {L[r]!r} m)")
-        h = restrained_zone_lengths(geometry, model, rigid=z)
-        for k in range(geometry.n_ribs):
-            a0, a1 = float(z[k, 0]), float(z[k, 0] + h[k, 0])
-            b1, b0 = float(L[k] - z[k, 1]), float(L[k] - z[k, 1] - h[k, 1])
-            ps = []
-            if z[k, 0] > 0:
-                ps.append(Piece(0.0, a0, t, True))
-            if h[k, 0] > 0:
-                ps.append(Piece(a0, a1, t, False, True))
-            ps.append(Piece(a1, b0, t, False))
-            if h[k, 1] > 0:
-                ps.append(Piece(b0, b1, t, False, True))
-            if z[k, 1] > 0:
-                ps.append(Piece(b1, float(L[k]), t, True))
-            out.append(ps)
-        return out
+        z, h = rib_zones(geometry, model)
+        return zone_pieces(z, h, L, t)
     from .solid import lattice_polygon
 
     poly = lattice_polygon(geometry) if polygon is None else polygon
@@ -334,19 +353,11 @@ def add_ribs(net: rm.Network, starts, ends, pieces, *, material: rm.Material, de
     scale = np.ones(n) if width_scale is None else np.asarray(width_scale, dtype=float)
     one = [_one_rod(ps) for ps in pieces]
     if all(o is not None for o in one):
-        sections = {}
-        secs = []
-        for (w, _, _), f in zip(one, scale):
-            key = w * f
-            if key not in sections:
-                sections[key] = rm.RectSection(width=key, depth=depth,
-                                               shear_coefficient=shear_coefficient)
-            secs.append(sections[key])
-        rods = net.add_rods(np.asarray(starts, dtype=np.int64), np.asarray(ends, dtype=np.int64),
-                            section=secs, material=material, elements=int(elements),
-                            normal=normal, magnetization=np.asarray(magnetization, dtype=float),
-                            rigid_ends=np.array([o[1] for o in one], dtype=float),
-                            restrained_ends=np.array([o[2] for o in one], dtype=float))
+        rods = add_zoned_ribs(net, starts, ends, np.array([o[1] for o in one], dtype=float),
+                              np.array([o[2] for o in one], dtype=float),
+                              width=np.array([o[0] for o in one]) * scale, material=material,
+                              depth=depth, elements=elements, magnetization=magnetization,
+                              shear_coefficient=shear_coefficient, normal=normal)
         return [[r] for r in rods]
     out = []
     for k in range(n):
@@ -364,6 +375,24 @@ def add_ribs(net: rm.Network, starts, ends, pieces, *, material: rm.Material, de
                                width_scale=float(scale[k]),
                                shear_coefficient=shear_coefficient, normal=normal))
     return out
+
+
+def add_zoned_ribs(net: rm.Network, starts, ends, rigid, restrained, *, width,
+                   material: rm.Material, depth: float, elements: int, magnetization,
+                   shear_coefficient: float = 5.0 / 6.0, normal=(0.0, 0.0, 1.0)) -> list:
+    """Add straight ribs of one rod each, with end zones ``rigid`` and ``restrained``
+    (n, 2) m (:func:`rib_zones`) and widths ``width`` (n,) m, by one ``Network.add_rods``
+    call; returns the n rods: those :func:`add_rib` makes of their pieces."""
+    w = np.broadcast_to(np.asarray(width, dtype=float), (len(rigid),))
+    sections = {}
+    for v in np.unique(w):  # a lattice has a few distinct widths: one section each
+        sections[float(v)] = rm.RectSection(width=float(v), depth=depth,
+                                            shear_coefficient=shear_coefficient)
+    return net.add_rods(np.asarray(starts, dtype=np.int64), np.asarray(ends, dtype=np.int64),
+                        section=[sections[float(v)] for v in w], material=material,
+                        elements=int(elements), normal=normal,
+                        magnetization=np.asarray(magnetization, dtype=float),
+                        rigid_ends=rigid, restrained_ends=restrained)
 
 
 def _add_pieces(net, start, end, pieces, *, material, depth, elements, magnetization,
