@@ -43,6 +43,12 @@ relax_positions        True       after a Newton update, one exact solve for the
 relax_angle            0.0        rad; skip the relaxation when the largest nodal rotation
                                   increment is smaller (0: always relax; skipping it makes
                                   the plain line search stall on slender rods)
+relax_skip_drop        0.0        skip the relaxation after an iteration that reduced the
+                                  residual by at least this factor (> 1; the quadratic
+                                  phase, where it is second-order small); 0: never skip.
+                                  1000 saves 2 of 5 relaxations on S4 with the same
+                                  iterations, but costs iterations elsewhere (homogenised
+                                  cells, shape sensitivities, vessels), hence opt-in
 =====================  =========  ====================================================
 """
 
@@ -83,13 +89,14 @@ class SolverOptions:
     max_increment_angle: float = 1.0
     relax_positions: bool = True
     relax_angle: float = 0.0
+    relax_skip_drop: float = 0.0
     max_increments: int = 10_000
     min_step: float = 1e-4
     max_wall_time: float | None = None
 
     def __post_init__(self):
-        for name in ("rtol", "atol", "max_increment_angle", "relax_angle", "min_step",
-                     "max_wall_time"):
+        for name in ("rtol", "atol", "max_increment_angle", "relax_angle", "relax_skip_drop",
+                     "min_step", "max_wall_time"):
             v = getattr(self, name)
             if v is None and name == "max_wall_time":
                 continue
@@ -99,6 +106,9 @@ class SolverOptions:
             if not np.isfinite(v) or (v <= 0 if positive else v < 0):
                 kind = "positive" if positive else "non-negative"
                 raise ValueError(f"{name} must be a finite {kind} number, got {v!r}")
+        if 0.0 < self.relax_skip_drop <= 1.0:
+            raise ValueError(f"relax_skip_drop must be 0 (never skip) or a factor > 1, got "
+                             f"{self.relax_skip_drop!r}")
         if self.min_step >= 1.0:
             raise ValueError(f"min_step must be less than 1 (relative to the nominal "
                              f"increment), got {self.min_step!r}")
@@ -262,7 +272,9 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         max_angle = float(np.sqrt((rot**2).sum(axis=1)).max()) if rot.size else 0.0
         alpha = min(1.0, options.max_increment_angle / max_angle) if max_angle > 0 else 1.0
         best = None
-        if options.relax_positions and alpha * max_angle > options.relax_angle:
+        quadratic = (options.relax_skip_drop > 0.0 and len(residuals) >= 2
+                     and residuals[-2] >= options.relax_skip_drop * residuals[-1])
+        if options.relax_positions and alpha * max_angle > options.relax_angle and not quadratic:
             trial = _relax_positions(system, system.apply(state, dq, alpha), lam)
             r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
             rn_t = float(_norm(system.reduce(r_t) * scale_vec))
