@@ -737,8 +737,8 @@ class Network:
             raise ValueError("the network has no rods")
         key = (magnetic_model, self.residual_bending_flexibility, n_el, len(self.rods))
         cached = self._element_cache.get(key)
-        if cached is not None:
-            return cached
+        if cached is not None:  # a copy: callers may change theirs
+            return ElementArrays(*(a.copy() for a in cached))
         X = self._X.array
         conn = self._conn.array.copy()
         Da = self._Da.array.copy()
@@ -787,11 +787,11 @@ class Network:
             stretch_shear_stiffness=CN, bend_twist_stiffness=CM, carried_magnetic_moment=mc,
             axial_magnetic_moment=axial, rod_index=rod_of,
         )
-        # kept for the next solve of this network (read-only: shared between systems)
-        for a in out:
-            a.flags.writeable = False
+        # kept for the next solve of this network (copies are handed out: a copy costs a
+        # few per cent of building them, and read-only arrays would make numba compile
+        # every kernel again for that type)
         self._element_cache[key] = out
-        return out
+        return ElementArrays(*(a.copy() for a in out))
 
     # ------------------------------------------------------------------ notebook and files
     def __repr__(self) -> str:

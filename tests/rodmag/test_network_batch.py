@@ -120,8 +120,9 @@ def test_storage_grows_and_element_arrays_follow_the_network():
         prev = nxt
         el = net.element_arrays()
         assert el.connectivity.shape == (2 * k, 2)
-    assert net.element_arrays() is net.element_arrays()  # kept between solves
-    assert not net.element_arrays().reference_length.flags.writeable
+    kept = net.element_arrays()
+    kept.reference_length[:] = -1.0  # a caller's copy: the network's own stay as they are
+    assert np.all(net.element_arrays().reference_length > 0)
     rigid = net.element_arrays("rotation")
     net.residual_bending_flexibility = False
     bare = net.element_arrays("rotation")
