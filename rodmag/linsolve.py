@@ -8,14 +8,18 @@ Newton solver, the arc-length path follower and the results all factorise it thr
 
 Backends (chosen automatically, :func:`factorize`):
 
-* symmetric K: a sparse LDL^T (simplicial, up-looking, numba; ``_ldl_numeric``) in a
-  fill-reducing order. Its symbolic analysis (ordering, elimination tree, column counts,
-  the map from K's CSR data to the permuted upper triangle) depends only on the sparsity
-  pattern, which is fixed per ``System``, so it is done once and reused by every Newton
-  iteration, increment, path step and inertia count (``_symbolic``, cached per pattern).
-  No pivoting: a pivot that vanishes (relative to K's diagonal) or a solve whose
-  backward error stays above ``_BACKWARD_TOL`` after one refinement step hands over to
-  SuperLU. D gives the inertia (Sylvester's law) whether or not K is definite.
+* symmetric K: a sparse LDL^T (numba) in a fill-reducing order. Its symbolic analysis
+  (ordering, elimination tree, column counts, supernodes, the map from K's CSR data into
+  the factor) depends only on the sparsity pattern, which is fixed per ``System``, so it
+  is done once and reused by every Newton iteration, increment, path step and inertia
+  count (``_symbolic``, cached per pattern). Two numeric kernels: supernodal
+  (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
+  blocks per supernode, the larger block products by BLAS) for patterns whose L has at
+  least ``_SUPERNODAL_MIN_NNZ`` nonzeros, and simplicial (``_ldl_numeric``, up-looking)
+  below, where it is as fast. No pivoting: a pivot that vanishes (relative to K's
+  diagonal) or a solve whose backward error stays above ``_BACKWARD_TOL`` after one
+  refinement step hands over to SuperLU. D gives the inertia (Sylvester's law) whether
+  or not K is definite.
 * the symmetric fallback: SuperLU (``scipy.sparse.linalg.splu``), MMD on A^T + A with
   diagonal pivots; if those break down, and for a non-symmetric K: SuperLU of the
   symmetrically scaled S K S with threshold pivoting (0.01, diagonal preferred). Rod
@@ -34,6 +38,7 @@ zero. For a symmetric tangent both reduce to the usual inertia and eigenvalue.
 from __future__ import annotations
 
 import os
+import sys
 
 import numba as nb
 import numpy as np
@@ -54,6 +59,14 @@ _BACKWARD_TOL = 1e-10
 
 #: postorder the elimination tree after the fill-reducing order (``_Symbolic``)
 _POSTORDER = True
+#: supernodal numeric factorisation (``_sn_numeric``), else the simplicial ``_ldl_numeric``
+_SUPERNODAL = True
+#: widest supernode (columns): wider ones are split into panels of at most this width
+_MAX_SUPER = 64
+#: relaxed amalgamation: (merged width up to, largest fraction of explicit zeros) rows
+_RELAX = np.array([[1 << 30, 0.0]])
+#: patterns whose L has fewer nonzeros use the simplicial kernel (as fast there)
+_SUPERNODAL_MIN_NNZ = 1_000_000
 
 _BACKENDS = ("auto", "superlu")
 _backend = os.environ.get("RODMAG_LINSOLVE", "auto").lower()
@@ -353,10 +366,369 @@ def _postorder(parent):
     return post
 
 
+# ------------------------------------------------------------------ supernodal LDL^T
+@nb.njit(cache=True)
+def _supernodes(parent, Lp, max_width, relax):
+    """Supernode partition of the postordered elimination tree ``parent`` with strict
+    column counts diff(Lp).
+
+    Fundamental supernodes (column j + 1 is j's parent and has j's structure less j), then
+    relaxed amalgamation: a supernode absorbs the child that ends just before it when the
+    merged supernode, at most ``max_width`` columns wide, stores few explicit zeros
+    (``relax``: rows (width limit, largest zero fraction of its lower trapezoid), in
+    increasing width). Wider supernodes are then split into panels of at most
+    ``max_width`` columns. Returns sptr (ns + 1,) int64 first columns and nrows (ns,)
+    int64 rows of each supernode (its columns, then the rows below them).
+    """
+    n = parent.shape[0]
+    first = np.empty(n, np.int64)  # supernodes, by first column, in order
+    width = np.empty(n, np.int64)
+    rows = np.empty(n, np.int64)
+    true = np.empty(n, np.int64)  # nonzeros of the lower trapezoid, without explicit zeros
+    owner = np.full(n, -1, np.int64)  # supernode ending at this column
+    ns = 0
+    for j in range(n):
+        cj = Lp[j + 1] - Lp[j]
+        if (ns > 0 and parent[j - 1] == j and Lp[j] - Lp[j - 1] == cj + 1):
+            width[ns - 1] += 1
+            true[ns - 1] += cj + 1
+            owner[j - 1] = -1
+            owner[j] = ns - 1
+        else:
+            first[ns] = j
+            width[ns] = 1
+            rows[ns] = cj + 1
+            true[ns] = cj + 1
+            owner[j] = ns
+            ns += 1
+    alive = np.ones(ns, np.bool_)
+    for p in range(ns):
+        while first[p] > 0:
+            j = first[p] - 1
+            if not (first[p] <= parent[j] < first[p] + width[p]):
+                break  # the preceding supernode is not a child
+            c = owner[j]
+            w = width[c] + width[p]
+            m = width[c] + rows[p]
+            trap = w * m - w * (w - 1) // 2
+            zeros = trap - true[c] - true[p]
+            ok = False
+            if w <= max_width:
+                for r in range(relax.shape[0]):
+                    if w <= relax[r, 0]:
+                        ok = zeros <= relax[r, 1] * trap
+                        break
+            if not ok:
+                break
+            first[p] = first[c]
+            width[p] = w
+            rows[p] = m
+            true[p] += true[c]
+            alive[c] = False
+    count = 0
+    for s in range(ns):
+        if alive[s]:
+            count += (width[s] + max_width - 1) // max_width
+    sptr = np.empty(count + 1, np.int64)
+    nrows = np.empty(count, np.int64)
+    k = 0
+    for s in range(ns):
+        if not alive[s]:
+            continue
+        parts = (width[s] + max_width - 1) // max_width
+        for q in range(parts):
+            a = q * width[s] // parts
+            sptr[k] = first[s] + a
+            nrows[k] = rows[s] - a
+            k += 1
+    sptr[count] = n
+    return sptr, nrows
+
+
+@nb.njit(cache=True)
+def _supernode_rows(sptr, nrows, Bp, Bi, parent):
+    """Row structure of each supernode: rptr (ns + 1,) int64 and rows (rptr[-1],) int32,
+    supernode s holding its columns then the rows below them, sorted. (Bp, Bi): the
+    strict lower triangle of the permuted K by columns; parent: the elimination tree."""
+    ns = sptr.shape[0] - 1
+    n = sptr[ns]
+    col2sup = np.empty(n, np.int64)
+    for s in range(ns):
+        for j in range(sptr[s], sptr[s + 1]):
+            col2sup[j] = s
+    rptr = np.zeros(ns + 1, np.int64)
+    for s in range(ns):
+        rptr[s + 1] = rptr[s] + nrows[s]
+    rows = np.empty(rptr[ns], np.int32)
+    head = np.full(ns, -1, np.int64)  # children lists
+    nxt = np.full(ns, -1, np.int64)
+    for s in range(ns - 1, -1, -1):
+        pj = parent[sptr[s + 1] - 1]
+        if pj >= 0:
+            t = col2sup[pj]
+            nxt[s] = head[t]
+            head[t] = s
+    mark = np.full(n, -1, np.int64)
+    for s in range(ns):
+        f = sptr[s]
+        last = sptr[s + 1]
+        k = rptr[s]
+        for j in range(f, last):
+            rows[k] = j
+            k += 1
+        k0 = k
+        for j in range(f, last):
+            for p in range(Bp[j], Bp[j + 1]):
+                i = Bi[p]
+                if i >= last and mark[i] != s:
+                    mark[i] = s
+                    rows[k] = i
+                    k += 1
+        c = head[s]
+        while c != -1:
+            for p in range(rptr[c] + sptr[c + 1] - sptr[c], rptr[c + 1]):
+                i = rows[p]
+                if i >= last and mark[i] != s:
+                    mark[i] = s
+                    rows[k] = i
+                    k += 1
+            c = nxt[c]
+        if k != rptr[s + 1]:
+            raise ValueError("supernode row count mismatch")
+        rows[k0:k] = np.sort(rows[k0:k])
+    return rptr, rows, col2sup
+
+
+@nb.njit(cache=True)
+def _supernode_assembly(indptr, indices, pinv, sptr, rptr, rows, col2sup):
+    """Where K's entries on or below the permuted diagonal go in the supernodal factor:
+    aptr (ns + 1,) int64, and for supernode s, the entries asrc[aptr[s]:aptr[s + 1]]
+    (int64 positions in K's CSR data) go to the offsets aoff (int32) of its block, stored
+    by columns (``_sn_numeric``)."""
+    n = indptr.shape[0] - 1
+    ns = sptr.shape[0] - 1
+    aptr = np.zeros(ns + 1, np.int64)
+    for i in range(n):
+        pi = pinv[i]
+        for p in range(indptr[i], indptr[i + 1]):
+            pj = pinv[indices[p]]
+            if pi >= pj:
+                aptr[col2sup[pj] + 1] += 1
+    for s in range(ns):
+        aptr[s + 1] += aptr[s]
+    asrc = np.empty(aptr[ns], np.int64)
+    aoff = np.empty(aptr[ns], np.int32)
+    fill = aptr[:-1].copy()
+    for i in range(n):
+        pi = pinv[i]
+        for p in range(indptr[i], indptr[i + 1]):
+            pj = pinv[indices[p]]
+            if pi >= pj:
+                s = col2sup[pj]
+                lo = rptr[s]  # each supernode's rows are sorted: binary search
+                hi = rptr[s + 1]
+                while hi - lo > 1:
+                    mid = (lo + hi) // 2
+                    if rows[mid] <= pi:
+                        lo = mid
+                    else:
+                        hi = mid
+                q = fill[s]
+                asrc[q] = p
+                aoff[q] = (pj - sptr[s]) * (rptr[s + 1] - rptr[s]) + (lo - rptr[s])
+                fill[s] = q + 1
+    return aptr, asrc, aoff
+
+
+#: updates of fewer multiply-adds than this are done by loops, larger ones by BLAS
+_SMALL_UPDATE = 512
+
+
+@nb.njit(cache=True)
+def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, pivot_tol,
+                small):
+    """Left-looking supernodal LDL^T (no pivoting) of the matrix whose entries data go into
+    the supernodes' blocks by (aptr, asrc, aoff) (``_supernode_assembly``).
+
+    Supernode s (columns sptr[s] .. sptr[s + 1] - 1, w of them) stores its m rows
+    rows[rptr[s]:rptr[s + 1]] (its columns first) by w columns, column by column, in
+    Lx[xptr[s]:xptr[s + 1]]: L below the diagonal (unit diagonal; the upper part of the
+    diagonal block is unused). Each supernode first gathers the updates of the
+    supernodes below it whose rows meet its columns (dense products: loops, or BLAS
+    when a product has more than ``small`` multiply-adds), then factorises its own
+    columns densely. D (n,) gets the pivots. Returns -1, or the column whose pivot |D|
+    fell below pivot_tol (the factor is then unusable).
+    """
+    ns = sptr.shape[0] - 1
+    n = sptr[ns]
+    maxw = 1
+    maxm = 1
+    for s in range(ns):
+        maxw = max(maxw, sptr[s + 1] - sptr[s])
+        maxm = max(maxm, rptr[s + 1] - rptr[s])
+    Wbuf = np.empty(maxw * maxw)
+    Bbuf = np.empty(maxm * maxw)
+    Cbuf = np.empty(maxm * maxw)
+    tmp = np.empty(maxm)
+    relmap = np.empty(n, np.int64)
+    ridx = np.empty(maxm, np.int64)
+    head = np.full(ns, -1, np.int64)  # supernodes waiting to update supernode s
+    nxt = np.empty(ns, np.int64)
+    ptr = np.empty(ns, np.int64)  # their first row not yet applied
+    for s in range(ns):
+        f = sptr[s]
+        w = sptr[s + 1] - f
+        r0 = rptr[s]
+        m = rptr[s + 1] - r0
+        x0 = xptr[s]
+        for i in range(m):
+            relmap[rows[r0 + i]] = i
+        for q in range(x0, x0 + m * w):
+            Lx[q] = 0.0
+        for q in range(aptr[s], aptr[s + 1]):
+            Lx[x0 + aoff[q]] += data[asrc[q]]
+        d = head[s]
+        while d != -1:
+            dn = nxt[d]
+            fd = sptr[d]
+            wd = sptr[d + 1] - fd
+            rd = rptr[d]
+            md = rptr[d + 1] - rd
+            xd = xptr[d]
+            p1 = ptr[d]
+            p2 = p1
+            while p2 < md and rows[rd + p2] < f + w:
+                p2 += 1
+            n1 = p2 - p1
+            n2 = md - p1
+            for i in range(n2):
+                ridx[i] = relmap[rows[rd + p1 + i]]
+            W = Wbuf[:wd * n1].reshape(wd, n1)  # D L^T of d's rows in s's columns
+            for k in range(wd):
+                dk = D[fd + k]
+                base = xd + k * md + p1
+                for j in range(n1):
+                    W[k, j] = Lx[base + j] * dk
+            if n1 * n2 * wd <= small:
+                for j in range(n1):
+                    for i in range(j, n2):
+                        tmp[i] = 0.0
+                    for k in range(wd):
+                        a = W[k, j]
+                        base = xd + k * md + p1
+                        for i in range(j, n2):
+                            tmp[i] += Lx[base + i] * a
+                    cb = x0 + (rows[rd + p1 + j] - f) * m
+                    for i in range(j, n2):
+                        Lx[cb + ridx[i]] -= tmp[i]
+            else:
+                Bt = Bbuf[:wd * n2].reshape(wd, n2)  # d's rows from p1 on, transposed
+                for k in range(wd):
+                    base = xd + k * md + p1
+                    for i in range(n2):
+                        Bt[k, i] = Lx[base + i]
+                C = Cbuf[:n1 * n2].reshape(n1, n2)
+                np.dot(W.T, Bt, C)
+                for j in range(n1):
+                    cb = x0 + (rows[rd + p1 + j] - f) * m
+                    for i in range(j, n2):
+                        Lx[cb + ridx[i]] -= C[j, i]
+            ptr[d] = p2
+            if p2 < md:
+                t = col2sup[rows[rd + p2]]
+                nxt[d] = head[t]
+                head[t] = d
+            d = dn
+        # dense LDL^T of the supernode's m x w panel, right-looking by columns
+        for k in range(w):
+            ck = x0 + k * m
+            dk = Lx[ck + k]
+            if not abs(dk) > pivot_tol:
+                return f + k
+            D[f + k] = dk
+            inv = 1.0 / dk
+            for j in range(k + 1, w):
+                a = Lx[ck + j] * inv
+                cj = x0 + j * m
+                for i in range(j, m):
+                    Lx[cj + i] -= a * Lx[ck + i]
+            for i in range(k + 1, m):
+                Lx[ck + i] *= inv
+        if m > w:
+            ptr[s] = w
+            t = col2sup[rows[r0 + w]]
+            nxt[s] = head[t]
+            head[t] = s
+    return -1
+
+
+@nb.njit(cache=True)
+def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b):
+    """x (n,) with K x = b from the supernodal P K P^T = L D L^T (``_sn_numeric``;
+    perm[k] = original index of row k)."""
+    ns = sptr.shape[0] - 1
+    n = b.shape[0]
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = b[perm[i]]
+    for s in range(ns):
+        f = sptr[s]
+        r0 = rptr[s]
+        m = rptr[s + 1] - r0
+        for k in range(sptr[s + 1] - f):
+            xk = x[f + k]
+            base = xptr[s] + k * m
+            for i in range(k + 1, m):
+                x[rows[r0 + i]] -= Lx[base + i] * xk
+    for i in range(n):
+        x[i] /= D[i]
+    for s in range(ns - 1, -1, -1):
+        f = sptr[s]
+        r0 = rptr[s]
+        m = rptr[s + 1] - r0
+        for k in range(sptr[s + 1] - f - 1, -1, -1):
+            base = xptr[s] + k * m
+            acc = 0.0
+            for i in range(k + 1, m):
+                acc += Lx[base + i] * x[rows[r0 + i]]
+            x[f + k] -= acc
+    out = np.empty(n)
+    for i in range(n):
+        out[perm[i]] = x[i]
+    return out
+
+
+@nb.njit(cache=True)
+def _strict_lower(Ap, Ai):
+    """The strict lower triangle by columns (Bp (n+1,) int64, Bi int32 rows) of the
+    symmetric matrix whose upper triangle by columns is (Ap, Ai)."""
+    n = Ap.shape[0] - 1
+    Bp = np.zeros(n + 1, np.int64)
+    for k in range(n):
+        for p in range(Ap[k], Ap[k + 1]):
+            if Ai[p] < k:
+                Bp[Ai[p] + 1] += 1
+    for k in range(n):
+        Bp[k + 1] += Bp[k]
+    Bi = np.empty(Bp[n], np.int32)
+    fill = Bp[:-1].copy()
+    for k in range(n):
+        for p in range(Ap[k], Ap[k + 1]):
+            i = Ai[p]
+            if i < k:
+                Bi[fill[i]] = k
+                fill[i] += 1
+    return Bp, Bi
+
+
 class _Symbolic:
     """Symbolic LDL^T of one CSR sparsity pattern (n, indptr, indices): a fill-reducing
-    order, the permuted upper triangle and the map into K.data, elimination tree, L's
-    column pointers. Built once per pattern."""
+    order, elimination tree, L's column pointers, and the supernodes (columns, rows, the
+    map from K's CSR data into the supernodal factor). Built once per pattern.
+
+    ``Ap, Ai, src`` (the permuted upper triangle and the map into K.data, used by the
+    simplicial ``_ldl_numeric``) are computed when first asked for.
+    """
 
     def __init__(self, n, indptr, indices):
         self.n = n
@@ -377,10 +749,54 @@ class _Symbolic:
             pinv = ipost[pinv]
         self.perm = np.empty(n, np.int64)
         self.perm[pinv] = np.arange(n)
-        self.Ap, self.Ai, self.src, diag_pos = _permuted_upper(ip, ix, pinv)
+        Ap, Ai, src, diag_pos = _permuted_upper(ip, ix, pinv)
         self.diag_pos = diag_pos[diag_pos >= 0]
-        self.parent, self.Lp = _ldl_symbolic(n, self.Ap, self.Ai)
+        self.parent, self.Lp = _ldl_symbolic(n, Ap, Ai)
         self.nnz_L = int(self.Lp[-1])
+        self._upper = (Ap, Ai, src)
+        self.sptr = None
+        self.spare = None  # a supernodal factor's values to reuse (``_ldl``)
+        #: the numeric kernel used by default for this pattern
+        self.supernodal = bool(_SUPERNODAL and n > 0 and self.nnz_L >= _SUPERNODAL_MIN_NNZ)
+        if self.supernodal:
+            self.supernodes()
+            self._upper = None  # not needed by the supernodal kernel: recomputed if asked
+
+    def supernodes(self):
+        """Compute (once) the supernodes: sptr (first columns), rptr and rows (their row
+        structures), col2sup, xptr (their blocks' places in the factor's values; nnz_Lx
+        values in all, explicit zeros included) and the assembly map aptr, asrc, aoff.
+        Returns self."""
+        if self.sptr is not None or self.n == 0:
+            return self
+        Ap, Ai, _ = self.upper
+        Bp, Bi = _strict_lower(Ap, Ai)
+        sptr, nrows = _supernodes(self.parent, self.Lp, _MAX_SUPER, _RELAX)
+        self.rptr, self.rows, self.col2sup = _supernode_rows(sptr, nrows, Bp, Bi, self.parent)
+        del Bp, Bi
+        self.xptr = np.zeros(nrows.size + 1, np.int64)
+        np.cumsum(nrows * np.diff(sptr), out=self.xptr[1:])
+        pinv = np.empty(self.n, np.int64)
+        pinv[self.perm] = np.arange(self.n)
+        self.aptr, self.asrc, self.aoff = _supernode_assembly(
+            np.asarray(self.indptr, dtype=np.int64), np.asarray(self.indices, dtype=np.int32),
+            pinv, sptr, self.rptr, self.rows, self.col2sup)
+        self.n_super = int(nrows.size)
+        self.nnz_Lx = int(self.xptr[-1])
+        self.sptr = sptr
+        return self
+
+    @property
+    def upper(self):
+        """(Ap, Ai, src): the permuted upper triangle by columns and its entries' places
+        in K.data (``_permuted_upper``)."""
+        if self._upper is None:
+            pinv = np.empty(self.n, np.int64)
+            pinv[self.perm] = np.arange(self.n)
+            Ap, Ai, src, _ = _permuted_upper(np.asarray(self.indptr, dtype=np.int64),
+                                             np.asarray(self.indices, dtype=np.int32), pinv)
+            self._upper = (Ap, Ai, src)
+        return self._upper
 
     def matches(self, K) -> bool:
         if K.shape[0] != self.n or K.indices.shape != self.indices.shape:
@@ -393,45 +809,82 @@ class _Symbolic:
 
 class LDLFactor:
     """L D L^T of a symmetric tangent (see the module docstring). ``solve(b)`` for (n,) or
-    (n, k) b; ``negative_pivots`` = number of negative eigenvalues of K (its inertia)."""
+    (n, k) b; ``negative_pivots`` = number of negative eigenvalues of K (its inertia).
 
-    def __init__(self, K, sym: _Symbolic, Li, Lx, D):
+    L is supernodal (``_sn_numeric``: Lx, dense blocks by supernode) or simplicial
+    (``_ldl_numeric``: Li, Lx by columns), as the symbolic analysis ``sym`` says.
+    """
+
+    def __init__(self, K, sym: _Symbolic, L, D, supernodal: bool = True):
         self.K = K
         self.shape = K.shape
         self._sym = sym
-        self._L = (sym.Lp, Li, Lx)
+        self._L = L
+        self.supernodal = supernodal
         self.D = D
         self.negative_pivots = int(np.count_nonzero(D < 0.0))
         self._fallback = None
         self._Knorm = _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0
+
+    def __del__(self):
+        # hand the values to the next factorisation of this pattern, unless something
+        # else (a copy of this factor) still refers to them
+        L = getattr(self, "_L", None)
+        if (getattr(self, "supernodal", False) and getattr(self._sym, "spare", 0) is None
+                and sys.getrefcount(L) <= 3):
+            self._sym.spare = L
 
     def _superlu(self):
         if self._fallback is None:
             self._fallback = _splu(self.K, True)
         return self._fallback
 
-    def _solve1(self, b):
-        Lp, Li, Lx = self._L
-        x = _ldl_solve(Lp, Li, Lx, self.D, self._sym.perm, b)
-        bn = float(np.abs(b).max()) if b.size else 0.0
-        for _ in range(2):
-            r = b - self.K @ x
-            err = float(np.abs(r).max())
-            scale = self._Knorm * float(np.abs(x).max()) + bn
-            if not np.isfinite(err) or err > _BACKWARD_TOL * scale:
-                if _ == 0 and np.isfinite(err):
-                    x = x + _ldl_solve(Lp, Li, Lx, self.D, self._sym.perm, r)
-                    continue
-                return self._superlu().solve(b)
-            break
-        return x
+    def _apply(self, B):
+        """L^-T D^-1 L^-1 applied to B (n, k), C-contiguous float."""
+        sym = self._sym
+        if self.supernodal:
+            def one(b):
+                return _sn_solve(sym.sptr, sym.rptr, sym.rows, sym.xptr, self._L, self.D,
+                                 sym.perm, b)
+        else:
+            def one(b):
+                Lp, Li, Lx = self._L
+                return _ldl_solve(Lp, Li, Lx, self.D, sym.perm, b)
+        X = np.empty(B.shape)
+        for j in range(B.shape[1]):
+            X[:, j] = one(np.ascontiguousarray(B[:, j]))
+        return X
 
     def solve(self, b):
         b = np.ascontiguousarray(b, dtype=float)
-        if b.ndim == 1:
-            return self._solve1(b)
-        return np.column_stack([self._solve1(np.ascontiguousarray(b[:, j]))
-                                for j in range(b.shape[1])])
+        B = b.reshape(b.shape[0], -1)
+        X = self._apply(B)
+        # backward error of each column, one refinement step, then SuperLU
+        bn = np.abs(B).max(axis=0) if B.size else np.zeros(B.shape[1])
+        todo = np.arange(B.shape[1])
+        for it in range(2):
+            if todo.size == 0:
+                break
+            R = B[:, todo] - self.K @ X[:, todo]
+            err = np.abs(R).max(axis=0)
+            scale = self._Knorm * np.abs(X[:, todo]).max(axis=0) + bn[todo]
+            finite = np.isfinite(err)
+            bad = ~finite | (err > _BACKWARD_TOL * scale)
+            if not bad.any():
+                break
+            if it == 0:
+                hand = todo[~finite]
+                again = bad & finite
+                X[:, todo[again]] += self._apply(np.ascontiguousarray(R[:, again]))
+                todo = todo[again]
+            else:
+                hand = todo[bad]
+            if hand.size:
+                X[:, hand] = np.asarray(self._superlu().solve(
+                    np.ascontiguousarray(B[:, hand]))).reshape(B.shape[0], -1)
+            if it == 1:
+                break
+        return X.reshape(b.shape)
 
 
 _SYMBOLIC_CACHE: list = []  # a few recent patterns, newest last
@@ -456,8 +909,9 @@ def _symbolic(K) -> _Symbolic:
     return sym
 
 
-def _ldl(K):
-    """LDLFactor of a symmetric CSR K, or None when a pivot vanished."""
+def _ldl(K, supernodal: bool | None = None):
+    """LDLFactor of a symmetric CSR K, or None when a pivot vanished. ``supernodal``
+    (default: as the pattern's symbolic analysis was built) chooses the numeric kernel."""
     if getattr(K, "_rodmag_pattern", None) is None and not (
             sp.isspmatrix_csr(K) and K.has_canonical_format):
         K = sp.csr_matrix(K)
@@ -465,16 +919,33 @@ def _ldl(K):
         K.sort_indices()
     sym = _symbolic(K)
     n = sym.n
-    Li = np.empty(sym.nnz_L, np.int32)  # row indices < n
-    Lx = np.empty(sym.nnz_L)
-    D = np.empty(n)
+    if supernodal is None:
+        supernodal = sym.supernodal
     data = np.ascontiguousarray(K.data, dtype=float)
     dmax = float(np.abs(data[sym.diag_pos]).max()) if sym.diag_pos.size else 0.0
-    bad = _ldl_numeric(n, sym.Ap, sym.Ai, sym.src, data, sym.parent, sym.Lp, Li, Lx, D,
-                       _PIVOT_TOL * dmax)
+    D = np.empty(n)
+    if supernodal:
+        sym.supernodes()
+        # the values array of a factor no longer used (``LDLFactor.__del__``): reusing it
+        # saves the operating system's page faults and zeroing on a fresh allocation
+        Lx, sym.spare = sym.spare, None
+        if Lx is None:
+            Lx = np.empty(sym.nnz_Lx)
+        bad = _sn_numeric(sym.sptr, sym.rptr, sym.rows, sym.xptr, sym.col2sup, sym.aptr,
+                          sym.asrc, sym.aoff, data, Lx, D, _PIVOT_TOL * dmax, _SMALL_UPDATE)
+        L = Lx
+    else:
+        Ap, Ai, src = sym.upper
+        Li = np.empty(sym.nnz_L, np.int32)  # row indices < n
+        Lx = np.empty(sym.nnz_L)
+        bad = _ldl_numeric(n, Ap, Ai, src, data, sym.parent, sym.Lp, Li, Lx, D,
+                           _PIVOT_TOL * dmax)
+        L = (sym.Lp, Li, Lx)
     if bad >= 0:
+        if supernodal:
+            sym.spare = Lx
         return None
-    return LDLFactor(K, sym, Li, Lx, D)
+    return LDLFactor(K, sym, L, D, supernodal)
 
 
 class _ScaledLU:

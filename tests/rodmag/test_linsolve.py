@@ -120,3 +120,241 @@ def test_postorder_keeps_the_fill_and_visits_children_first(monkeypatch):
         S.pattern._symbolic = None
         x = ls.factorize(S.pattern.assemble(S._ke)).solve(b)
         assert np.allclose(x, lu.solve(b), rtol=1e-8, atol=1e-12 * np.abs(x).max())
+
+
+# ------------------------------------------------------------------ supernodal LDL^T
+def _block_matrix(nodes_x, bs, kind, seed=0):
+    """Symmetric sparse matrix with the node-block structure of a rod network: a grid of
+    nodes_x^2 nodes (bs DOFs each, full bs x bs blocks) joined to their grid neighbours
+    and a few random others. kind: "spd" (diagonally dominant, positive diagonal),
+    "dominant" (strictly diagonally dominant with diagonal signs of both kinds: its
+    inertia is the number of negative diagonal entries) or "shifted" (not dominant,
+    shifted between its two middle eigenvalues). Returns K (CSR) and its number of
+    negative eigenvalues."""
+    rng = np.random.default_rng(seed)
+    N = nodes_x * nodes_x
+    idx = np.arange(N).reshape(nodes_x, nodes_x)
+    pairs = [(a, b) for a, b in zip(idx[:, :-1].ravel(), idx[:, 1:].ravel())]
+    pairs += [(a, b) for a, b in zip(idx[:-1].ravel(), idx[1:].ravel())]
+    pairs += [tuple(rng.choice(N, 2, replace=False)) for _ in range(N // 10)]
+    rows, cols, vals = [], [], []
+    for a, b in pairs:
+        blk = rng.normal(size=(bs, bs))
+        for r, c, v in ((a, b, blk), (b, a, blk.T)):
+            rr, cc = np.meshgrid(r * bs + np.arange(bs), c * bs + np.arange(bs), indexing="ij")
+            rows.append(rr.ravel())
+            cols.append(cc.ravel())
+            vals.append(v.ravel())
+    for a in range(N):  # full diagonal blocks
+        blk = rng.normal(size=(bs, bs))
+        rr, cc = np.meshgrid(a * bs + np.arange(bs), a * bs + np.arange(bs), indexing="ij")
+        rows.append(rr.ravel())
+        cols.append(cc.ravel())
+        vals.append((blk + blk.T).ravel())
+    n = N * bs
+    K = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(n, n))
+    K.sum_duplicates()
+    off = np.asarray(abs(K).sum(axis=1)).ravel() - np.abs(K.diagonal())
+    if kind == "spd":
+        K = K + sp.diags(off + 1.0 - K.diagonal())
+    elif kind == "dominant":
+        sign = np.where(rng.random(n) < 0.3, -1.0, 1.0)
+        K = K + sp.diags(sign * (off + 1.0) - K.diagonal())
+    else:
+        K = K + sp.diags(0.3 * off + 0.1 - K.diagonal())
+        e = np.linalg.eigvalsh(K.toarray())  # shifted between two middle eigenvalues
+        K = K - 0.5 * (e[n // 2 - 1] + e[n // 2]) * sp.identity(n)
+    K = sp.csr_matrix(K)
+    K.sort_indices()
+    neg = int(np.count_nonzero(np.linalg.eigvalsh(K.toarray()) < 0.0))
+    if kind == "dominant":
+        assert neg == int(np.count_nonzero(K.diagonal() < 0))  # Gershgorin + continuity
+    return K, neg
+
+
+def _fresh(monkeypatch, **settings):
+    """Forget the cached symbolic analyses and apply module settings."""
+    monkeypatch.setattr(ls, "_SYMBOLIC_CACHE", [])
+    for name, value in settings.items():
+        monkeypatch.setattr(ls, name, value)
+
+
+@pytest.mark.parametrize("kind", ["spd", "dominant", "shifted"])
+@pytest.mark.parametrize("settings", [
+    {},  # the defaults
+    {"_MAX_SUPER": 5, "_SMALL_UPDATE": 0},  # narrow panels, every update by BLAS
+    {"_RELAX": np.array([[16, 0.9], [1 << 30, 0.5]]), "_SMALL_UPDATE": 1 << 60},  # loops
+])
+def test_supernodal_matches_the_simplicial_reference(monkeypatch, kind, settings):
+    _fresh(monkeypatch, **settings)
+    K, neg = _block_matrix(11, 3, kind, seed=len(kind))
+    ref = ls._ldl(K, supernodal=False)  # the simplicial up-looking LDL^T
+    sup = ls._ldl(K, supernodal=True)
+    assert ref is not None and sup is not None and sup.supernodal and not ref.supernodal
+    assert sup._sym is ref._sym  # one symbolic analysis, hence one order and one D
+    scale = np.abs(ref.D).max()
+    assert np.allclose(sup.D, ref.D, rtol=1e-9, atol=1e-12 * scale)
+    assert sup.negative_pivots == ref.negative_pivots == neg
+    b = np.random.default_rng(1).normal(size=K.shape[0])
+    x = sup.solve(b)
+    assert np.allclose(x, ref.solve(b), rtol=1e-8, atol=1e-10 * np.abs(x).max())
+    assert np.abs(K @ x - b).max() < 1e-9 * (abs(K).max() * np.abs(x).max() + 1.0)
+    # the unrefined supernodal solve is accurate by itself (the check does not hide errors)
+    x0 = sup._apply(b[:, None])[:, 0]
+    assert np.abs(K @ x0 - b).max() < 1e-9 * (abs(K).max() * np.abs(x0).max() + 1.0)
+    B = np.column_stack([b, -2.0 * b, np.arange(K.shape[0], dtype=float)])
+    X = sup.solve(B)
+    assert X.shape == B.shape
+    assert np.allclose(X[:, 1], -2.0 * x, rtol=1e-12, atol=1e-14 * np.abs(x).max())
+    assert np.allclose(X[:, 2], ref.solve(B[:, 2]), rtol=1e-8, atol=1e-10 * np.abs(X).max())
+
+
+def test_supernodes_cover_the_columns_of_L_with_their_structures(monkeypatch):
+    _fresh(monkeypatch, _RELAX=np.array([[1 << 30, 0.0]]), _MAX_SUPER=7)
+    K, _ = _block_matrix(12, 3, "spd", seed=3)
+    ref = ls._ldl(K, supernodal=False)
+    sym = ref._sym.supernodes()
+    Lp, Li, _ = ref._L
+    sptr, rptr, rows = sym.sptr, sym.rptr, sym.rows
+    assert sptr[0] == 0 and sptr[-1] == K.shape[0] and np.all(np.diff(sptr) >= 1)
+    assert np.diff(sptr).max() <= 7  # wider supernodes were split into panels
+    for s in range(sym.n_super):
+        f, last = sptr[s], sptr[s + 1]
+        r = rows[rptr[s]:rptr[s + 1]]
+        assert np.array_equal(r[:last - f], np.arange(f, last))  # its columns first
+        assert np.all(np.diff(r) > 0)  # then the rows below, sorted
+        assert np.all(sym.col2sup[f:last] == s)
+        for j in range(f, last):  # L's column j: the rows of its supernode below j
+            assert np.array_equal(np.sort(Li[Lp[j]:Lp[j + 1]]), r[r > j])
+    # no amalgamation: the lower trapezoids hold exactly L's nonzeros (and D)
+    w, m = np.diff(sptr), np.diff(rptr)
+    assert int((w * m - w * (w - 1) // 2).sum()) == sym.nnz_L + sym.n
+    assert sym.nnz_Lx == int((w * m).sum())
+
+
+def test_relaxed_amalgamation_stores_explicit_zeros_and_gives_the_same_factor(monkeypatch):
+    K, neg = _block_matrix(10, 3, "dominant", seed=5)
+    counts = {}
+    for relax in ([[1 << 30, 0.0]], [[24, 0.8], [1 << 30, 0.3]]):
+        _fresh(monkeypatch, _RELAX=np.array(relax))
+        sym = ls._symbolic(K).supernodes()
+        f = ls._ldl(K, supernodal=True)
+        counts[len(relax)] = (sym.n_super, sym.nnz_Lx, f.D)
+        assert f.negative_pivots == neg
+    (n1, x1, D1), (n2, x2, D2) = counts[1], counts[2]
+    assert n2 < n1 and x2 > x1  # fewer, larger supernodes with explicit zeros
+    assert np.allclose(D1, D2, rtol=1e-10, atol=1e-13 * np.abs(D1).max())
+
+
+def _grid_network(nx=4, elements=3):
+    """A small planar square frame of rods (nx x nx junctions), clamped along one edge."""
+    sec = rm.Section(area=1e-6, I2=1e-13, I3=1e-13, J=2e-13)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    net = rm.Network()
+    h = 2e-3
+    ids = net.add_nodes([[i * h, j * h, 0.0] for j in range(nx) for i in range(nx)])
+    ids = np.asarray(ids).reshape(nx, nx)
+    for j in range(nx):
+        for i in range(nx):
+            if i + 1 < nx:
+                net.add_rod(int(ids[j, i]), int(ids[j, i + 1]), section=sec, material=mat,
+                            elements=elements, magnetization=[1e5, 0, 0])
+            if j + 1 < nx:
+                net.add_rod(int(ids[j, i]), int(ids[j + 1, i]), section=sec, material=mat,
+                            elements=elements, magnetization=[0, 1e5, 0])
+    for i in range(nx):
+        net.clamp(int(ids[0, i]))
+    return net
+
+
+def test_supernodal_on_a_lattice_tangent(monkeypatch):
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)  # the supernodal kernel for any size
+    S = rm.System(_grid_network(), rm.UniformField([0, 0.05, 0]))
+    st = S.apply(S.initial_state(), 1e-3 * np.random.default_rng(2).normal(size=S.n_dofs))
+    r, K, _, _ = S.evaluate(st, 1.0)
+    b = S.reduce(r)
+    f = ls.factorize(K)
+    assert isinstance(f, ls.LDLFactor) and f.supernodal
+    ref = ls._ldl(K, supernodal=False)
+    assert np.allclose(f.D, ref.D, rtol=1e-9, atol=1e-12 * np.abs(ref.D).max())
+    x = f.solve(b)
+    lu = spla.splu(K.tocsc())
+    assert np.allclose(x, lu.solve(b), rtol=1e-7, atol=1e-10 * np.abs(x).max())
+    eig = np.linalg.eigvalsh(K.toarray())
+    assert ls.negative_pivots(f) == int(np.count_nonzero(eig < 0))
+    # an indefinite tangent of the same pattern: shifted between two eigenvalues
+    sigma = 0.5 * (eig[5] + eig[6])
+    Ks = sp.csr_matrix(K - sigma * sp.identity(K.shape[0]))
+    Ks.sort_indices()
+    fs = ls.factorize(Ks)
+    assert isinstance(fs, ls.LDLFactor) and fs.supernodal and fs._sym is f._sym
+    assert fs.negative_pivots == 6
+    xs = fs.solve(b)
+    assert np.allclose(Ks @ xs, b, rtol=0, atol=1e-8 * np.abs(b).max())
+
+
+def _isolated_node_block(K, node, e):
+    """K with node's 3 DOFs uncoupled from the rest, their block [[e, 1, 0], [1, e, 0],
+    [0, 0, 1]]: its first pivot is e in any order of the first two."""
+    K = K.tolil()
+    dofs = np.arange(3 * node, 3 * node + 3)
+    for d in dofs:
+        K[d, :] = 0.0
+        K[:, d] = 0.0
+    K[dofs[0], dofs[1]] = K[dofs[1], dofs[0]] = 1.0
+    K[dofs[2], dofs[2]] = 1.0
+    K[dofs[0], dofs[0]] = K[dofs[1], dofs[1]] = e
+    K = sp.csr_matrix(K)
+    K.sort_indices()
+    return K
+
+
+def test_supernodal_vanishing_pivot_hands_over_to_superlu(monkeypatch):
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    K0, _ = _block_matrix(6, 3, "spd", seed=7)
+    # a pivot below _PIVOT_TOL times the largest diagonal entry, though not zero
+    K = _isolated_node_block(K0, 20, 1e-20)
+    assert ls._ldl(K, supernodal=True) is None and ls._ldl(K, supernodal=False) is None
+    # an exactly zero pivot: SuperLU takes over
+    K = _isolated_node_block(K0, 20, 0.0)
+    assert ls._ldl(K, supernodal=True) is None
+    f = ls.factorize(K)
+    assert not isinstance(f, ls.LDLFactor)
+    b = np.random.default_rng(0).normal(size=K.shape[0])
+    assert np.allclose(K @ f.solve(b), b, atol=1e-9 * np.abs(b).max())
+    assert ls.tangent_inertia(K) == int(np.count_nonzero(np.linalg.eigvalsh(K.toarray()) < 0))
+    # a small pivot above the threshold is kept, with its sign in the inertia
+    K = _isolated_node_block(K0, 20, 1e-6)
+    f = ls.factorize(K)
+    assert isinstance(f, ls.LDLFactor) and f.supernodal
+    assert f.negative_pivots == 1 == int(np.count_nonzero(np.linalg.eigvalsh(K.toarray()) < 0))
+
+
+def test_supernodal_values_are_reused_only_when_unreferenced(monkeypatch):
+    import copy
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    K, _ = _block_matrix(8, 3, "spd", seed=9)
+    f = ls.factorize(K)
+    sym, D = f._sym, f.D.copy()
+    assert f.supernodal and sym.spare is None
+    g = copy.copy(f)  # shares f's values
+    del f
+    assert sym.spare is None  # g still uses them
+    del g
+    assert sym.spare is not None
+    spare = sym.spare
+    h = ls.factorize(2.0 * K)
+    assert h._L is spare and sym.spare is None
+    assert np.allclose(h.D, 2.0 * D, rtol=1e-13)
+    fresh = ls.factorize(2.0 * K)  # h is alive: a new array
+    assert fresh._L is not h._L and np.array_equal(fresh._L, h._L)  # nothing stale left
+
+
+def test_small_patterns_keep_the_simplicial_kernel(monkeypatch):
+    _fresh(monkeypatch)
+    K, _ = _block_matrix(6, 3, "spd", seed=1)
+    f = ls.factorize(K)
+    assert not f.supernodal and f._sym.nnz_L < ls._SUPERNODAL_MIN_NNZ
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=f._sym.nnz_L)
+    assert ls.factorize(K).supernodal
