@@ -260,6 +260,13 @@ class Pattern:
             if ke.shape[1:] != (ke_dofs.size, ke_dofs.size):
                 raise ValueError(f"ke must be (n_el, {ke_dofs.size}, {ke_dofs.size}) for "
                                  f"ke_dofs {ke_dofs.tolist()}, got shape {ke.shape}")
+        elif ke.ndim != 3 or ke.shape[1] != ke.shape[2] or (
+                local.size and ke.shape[1] <= local.max()):
+            raise ValueError(f"ke must be (n_el, n_loc, n_loc) element matrices over all local "
+                             f"DOFs (or pass ke_dofs), got shape {ke.shape}")
+        if ke.shape[0] != self.entry.shape[0]:
+            raise ValueError(f"ke must have one matrix per element ({self.entry.shape[0]}), "
+                             f"got shape {ke.shape}")
         data = np.zeros(self.nnz)
         _scatter_matrix(self.entry, local, ke, data)
         K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)

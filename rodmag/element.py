@@ -96,6 +96,7 @@ _W_ROWS = 27
 #: block offsets 0..11 read from an array: a literal int argument would make numba compile
 #: one version of the block helpers per call site (14 of them); array entries are plain int64
 _I = np.arange(12, dtype=np.int64)
+_ALL_DOFS = np.arange(12, dtype=np.int64)
 
 
 @nb.njit(cache=True)
@@ -458,8 +459,10 @@ def _rod_element(xa, xb, La, Lb, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB
 
 @nb.njit(cache=True)
 def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment,
-                    B, dB, d2B, lam, fe, ke, energy, strains, W):
-    """Evaluate elements start..stop-1 into fe, ke, energy, strains with the scratch W."""
+                    B, dB, d2B, lam, fe, ke, energy, strains, loc, W):
+    """Evaluate elements start..stop-1 into fe, ke, energy, strains with the scratch W;
+    ke[e] holds the tangent's rows and columns loc (local DOFs) only."""
+    m = loc.shape[0]
     nb_rows = B.shape[0]
     for e in range(start, stop):
         ia = conn[e, 0]
@@ -474,8 +477,9 @@ def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
         )
         for i in range(12):
             fe[e, i] = W[_F, i]
-            for j in range(12):
-                ke[e, i, j] = W[_K + i, j]
+        for i in range(m):
+            for j in range(m):
+                ke[e, i, j] = W[_K + loc[i], loc[j]]
         energy[e, 0] = e_el
         energy[e, 1] = e_mag
         for i in range(6):
@@ -484,9 +488,10 @@ def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
 
 @nb.njit(cache=True, parallel=True)
 def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
-                       lam, fe, ke, energy, strains):
-    """Evaluate every element: fe (n_el, 12), ke (n_el, 12, 12), energy (n_el, 2) and
-    strains (n_el, 6) = [Gamma, kappa] (as :func:`_element_strains`).
+                       lam, fe, ke, energy, strains, loc):
+    """Evaluate every element: fe (n_el, 12), ke (n_el, m, m), energy (n_el, 2) and
+    strains (n_el, 6) = [Gamma, kappa] (as :func:`_element_strains`); ke holds the local
+    DOFs loc (m,) int64 of the tangent only (all 12, or e.g. the in-plane ones).
 
     conn (n_el, 2) node ids; x (n_nodes, 3); R (n_nodes, 3, 3); field arrays have either one
     row (uniform, broadcast) or one row per element (midpoint values). The elements are
@@ -498,16 +503,16 @@ def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_mom
         W = np.empty((_W_ROWS, 12))
         _assemble_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db, L0,
                         rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B, lam, fe, ke, energy,
-                        strains, W)
+                        strains, loc, W)
 
 
 @nb.njit(cache=True)
 def _assemble_elements_serial(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
-                              dB, d2B, lam, fe, ke, energy, strains):
+                              dB, d2B, lam, fe, ke, energy, strains, loc):
     """Same as :func:`_assemble_elements` on one thread (small networks: no launch cost)."""
     W = np.empty((_W_ROWS, 12))
     _assemble_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
-                    axial_moment, B, dB, d2B, lam, fe, ke, energy, strains, W)
+                    axial_moment, B, dB, d2B, lam, fe, ke, energy, strains, loc, W)
 
 
 @nb.njit(cache=True)
@@ -627,23 +632,32 @@ class ElementArrays(NamedTuple):
 
 
 def evaluate_elements(elements: ElementArrays, x, R, B, dB, d2B, lam: float, fe, ke, energy,
-                      parallel: bool, strains=None) -> None:
+                      parallel: bool, strains=None, ke_dofs=None) -> None:
     """Residuals fe (n_el, 12), tangents ke (n_el, 12, 12), energies (n_el, 2) J, in place.
 
     x (n_nodes, 3) m and R (n_nodes, 3, 3) are the state; B (k, 3) T, dB (k, 3, 3) T/m,
     d2B (k, 3, 3, 3) T/m^2 the field at the element midpoints (k = n_el) or uniform (k = 1);
     lam the load factor. ``parallel`` picks the multi-threaded kernel. ``strains``
     (n_el, 6) float, if given, receives the current strains as :func:`element_strains`.
+    ``ke_dofs`` (m,) int, if given: ke is (n_el, m, m) and receives only these rows and
+    columns of the tangent (the local DOFs that are ever free: a quarter of the memory for
+    a planar model).
     """
     kernel = _assemble_elements if parallel else _assemble_elements_serial
+    n_el = elements.connectivity.shape[0]
     if strains is None:
-        strains = np.empty((elements.connectivity.shape[0], 6))
+        strains = np.empty((n_el, 6))
+    loc = _ALL_DOFS if ke_dofs is None else np.ascontiguousarray(ke_dofs, dtype=np.int64)
+    if ke.shape != (n_el, loc.size, loc.size) or (loc.size and (loc.min() < 0
+                                                                or loc.max() > 11)):
+        raise ValueError(f"ke must be ({n_el}, {loc.size}, {loc.size}) for the local DOFs "
+                         f"{loc.tolist()} (in 0..11), got shape {ke.shape}")
     kernel(elements.connectivity, x, R, elements.reference_triad_a, elements.reference_triad_b,
            elements.reference_length, elements.reference_relative_translation,
            elements.reference_relative_rotation, elements.stretch_shear_stiffness,
            elements.bend_twist_stiffness, elements.carried_magnetic_moment,
            elements.axial_magnetic_moment, np.ascontiguousarray(B), np.ascontiguousarray(dB),
-           np.ascontiguousarray(d2B), float(lam), fe, ke, energy, strains)
+           np.ascontiguousarray(d2B), float(lam), fe, ke, energy, strains, loc)
 
 
 def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp=None,

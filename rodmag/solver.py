@@ -156,9 +156,9 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     if system.field.uniform:
         r, K = system.position_terms(state, lam)
     else:
-        fe, ke, _ = system.element_terms(state, lam)
+        fe, ke, _ = system._element_terms(state, lam)
         r = scatter_vector(system.edofs, fe, system.n_dofs) - lam * system.loads
-        K = pat.assemble(ke)
+        K = pat.assemble(ke, system._ke_dofs)
     if len(system.foundations):  # radial foundations act on the positions too
         _, r_f, blocks = system.foundations.evaluate(state.x)
         r += r_f

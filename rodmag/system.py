@@ -235,7 +235,13 @@ class System:
         #: the radial foundations compiled against the DOF maps (empty: none)
         self.foundations = FoundationSet(foundations, self.X0, self.free_map)
         self._fe = np.empty((conn.shape[0], 12))
-        self._ke = np.empty((conn.shape[0], 12, 12))
+        #: the local DOFs the free-free tangent ever needs (``pattern.local_dofs``: all 12,
+        #: or 6 in a planar model); the solver's element tangents hold only these
+        self._ke_dofs = self.pattern.local_dofs
+        m = self._ke_dofs.size
+        self._ke = np.empty((conn.shape[0], m, m))
+        self._ke_full = self._ke if m == 12 else None  # (n_el, 12, 12) for element_terms
+        self._last_ke = (self._ke, self._ke_dofs)
         self._energy = np.empty((conn.shape[0], 2))
         self._strains = np.empty((conn.shape[0], 6))
         #: global DOF numbers of the element position DOFs [x_a, x_b] (n_el, 6)
@@ -414,14 +420,23 @@ class System:
         The three arrays are the System's own buffers, overwritten by the next call.
         Energies are [elastic, magnetic] per element.
         """
+        return self._element_terms(state, lam, full=True)
+
+    def _element_terms(self, state: State, lam: float, full: bool = False):
+        """:meth:`element_terms`; unless ``full``, the tangents (n_el, m, m) hold only the
+        local DOFs of the free-free pattern, ``_ke_dofs`` (all the solver assembles)."""
+        if full and self._ke_full is None:
+            self._ke_full = np.empty((self._fe.shape[0], 12, 12))
+        ke, ke_dofs = (self._ke_full, None) if full else (self._ke, self._ke_dofs)
         B, dB, d2B = self._field_rows(state)
         self._last_lam = float(lam)
         self._last_x = state.x
-        evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, self._ke,
+        evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, ke,
                           self._energy,
                           parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS,
-                          strains=self._strains)
-        return self._fe, self._ke, self._energy
+                          strains=self._strains, ke_dofs=ke_dofs)
+        self._last_ke = (ke, ke_dofs)
+        return self._fe, ke, self._energy
 
     def position_terms(self, state: State, lam: float):
         """Residual and position Hessian at fixed rotations, for a uniform field.
@@ -458,10 +473,10 @@ class System:
     def _evaluate(self, state: State, lam: float, tangent: bool = True):
         """:meth:`evaluate`, plus a fifth value: True when every element's stretch is
         positive (``rodmag.solver.stretches``), from the strains the element kernel gave."""
-        fe, ke, energy = self.element_terms(state, lam)
+        fe, ke, energy = self._element_terms(state, lam)
         r = scatter_vector(self.edofs, fe, self.n_dofs) - lam * self.loads
-        K = self._with_moments(self._with_foundations(self.pattern.assemble(ke), state.x),
-                               lam) if tangent else None
+        K = self._with_moments(self._with_foundations(
+            self.pattern.assemble(ke, self._ke_dofs), state.x), lam) if tangent else None
         u = (state.x - self.X0).ravel()
         work = lam * (self.loads.reshape(-1, 6)[:, :3].ravel() @ u)
         energies = dict(elastic=float(energy[:, 0].sum()), magnetic=float(energy[:, 1].sum()),
@@ -483,7 +498,8 @@ class System:
 
     def last_tangent(self):
         """Free-free tangent (csr) of the state last passed to :meth:`element_terms`."""
-        return self._with_moments(self._with_foundations(self.pattern.assemble(self._ke),
+        ke, ke_dofs = self._last_ke
+        return self._with_moments(self._with_foundations(self.pattern.assemble(ke, ke_dofs),
                                                          self._last_x), self._last_lam)
 
     def force_scale(self, state: State, lam: float) -> float:

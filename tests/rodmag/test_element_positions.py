@@ -87,7 +87,7 @@ def test_position_terms_equal_the_full_kernel_position_blocks(kernel):
     fe, ke = np.zeros((n_el, 12)), np.zeros((n_el, 12, 12))
     _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
                        np.zeros((1, 3, 3)), np.zeros((1, 3, 3, 3)), lam, fe, ke,
-                       np.zeros((n_el, 2)), np.zeros((n_el, 6)))
+                       np.zeros((n_el, 2)), np.zeros((n_el, 6)), np.arange(12))
     fp, kp = np.zeros((n_el, 6)), np.zeros((n_el, 6, 6))
     kernel(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp)
     f_full = fe[:, POS]

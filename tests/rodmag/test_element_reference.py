@@ -209,9 +209,16 @@ def test_assemble_matches_single_elements(per_element_field):
     kernel_strains = np.zeros((n_el, 6))
     lam = 0.7
     _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
-                       lam, fe, ke, energy, kernel_strains)
+                       lam, fe, ke, energy, kernel_strains, np.arange(12))
     strains = np.zeros((n_el, 6))
     _element_strains(conn, x, R, Da, Db, L0, strains)
+    # a tangent restricted to some local DOFs is that part of the full one
+    loc = np.array([0, 1, 5, 6, 7, 11])
+    ke_part = np.zeros((n_el, loc.size, loc.size))
+    _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
+                       lam, np.zeros((n_el, 12)), ke_part, np.zeros((n_el, 2)),
+                       np.zeros((n_el, 6)), loc)
+    np.testing.assert_array_equal(ke_part, ke[:, loc][:, :, loc])
     # the strains the element kernel hands out are those of _element_strains
     np.testing.assert_allclose(kernel_strains, strains, rtol=1e-14,
                                atol=1e-14 * np.abs(strains).max())

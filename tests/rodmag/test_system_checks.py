@@ -7,7 +7,8 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from rodmag.system import _components, _rigid_modes
+import rodmag as rm
+from rodmag.system import System, _components, _rigid_modes
 
 
 @pytest.mark.parametrize("seed, n, m", [(0, 1, 0), (1, 10, 0), (2, 50, 30), (3, 200, 190),
@@ -32,3 +33,32 @@ def test_rigid_modes_are_translations_and_rotations():
         np.testing.assert_array_equal(modes[:, 3:, k], 0.0)
         np.testing.assert_allclose(modes[:, :3, 3 + k], np.cross(e, d), rtol=0, atol=0)
         np.testing.assert_array_equal(modes[:, 3:, 3 + k], np.broadcast_to(e, (7, 3)))
+
+
+def _planar_frame():
+    """A planar frame (out-of-plane DOFs fixed at every node): 6 of 12 local DOFs free."""
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    sec = rm.Section(area=4e-6, I2=1e-12, I3=2e-12, J=2e-12)
+    net = rm.Network()
+    n0, n1, n2 = net.add_nodes([[0.0, 0.0, 0.0], [0.01, 0.002, 0.0], [0.012, 0.012, 0.0]])
+    net.add_rod(n0, n1, section=sec, material=mat, elements=4, magnetization=[2e5, 1e5, 0.0])
+    net.add_rod(n1, n2, section=sec, material=mat, elements=3, magnetization=[0.0, 3e5, 0.0])
+    net.fix(n0)
+    for n in range(net.n_nodes):
+        net.fix(n, "z", "rx", "ry")
+    return System(net, rm.UniformField([0.01, 0.03, 0.0]))
+
+
+def test_planar_tangents_keep_the_free_local_dofs_only():
+    S = _planar_frame()
+    np.testing.assert_array_equal(S._ke_dofs, [0, 1, 5, 6, 7, 11])
+    st = S.apply(S.initial_state(), S.expand(1e-3 * np.random.default_rng(2).normal(
+        size=S.n_free)))
+    _, K, _, _ = S.evaluate(st, 0.7)
+    assert S._ke.shape == (S.elements.connectivity.shape[0], 6, 6)
+    _, ke_full, _ = S.element_terms(st, 0.7)  # the public method still gives all 12
+    assert ke_full.shape[1:] == (12, 12)
+    np.testing.assert_array_equal(K.toarray(), S.pattern.assemble(ke_full).toarray())
+    np.testing.assert_array_equal(S.last_tangent().toarray(), K.toarray())
+    with pytest.raises(ValueError, match="all local DOFs"):
+        S.pattern.assemble(S._ke)  # a restricted ke needs its ke_dofs
