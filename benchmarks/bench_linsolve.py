@@ -32,11 +32,11 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 
+from bench_lattice import build  # noqa: E402
+
 import rodmag as rm  # noqa: E402
 from rodmag import linsolve as ls  # noqa: E402
 from rodmag.system import System  # noqa: E402
-
-from bench_lattice import build  # noqa: E402
 
 
 def tangent(n: int):
@@ -61,8 +61,8 @@ def time_size(n: int, repeats: int) -> dict:
     D = {}
     for r in range(repeats + 1):  # round 0 is the warm-up
         for sn in (False, True):
-            f, cpu, wall = _timed(lambda: ls._ldl(K, supernodal=sn))
-            _, scpu, _ = _timed(lambda: f.solve(b))
+            f, cpu, wall = _timed(lambda sn=sn: ls._ldl(K, supernodal=sn))
+            _, scpu, _ = _timed(lambda f=f: f.solve(b))
             D[sn] = f.D
             if r > 0:
                 times[sn].append((cpu, wall))

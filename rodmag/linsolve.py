@@ -14,12 +14,12 @@ Backends (chosen automatically, :func:`factorize`):
   is done once and reused by every Newton iteration, increment, path step and inertia
   count (``_symbolic``, cached per pattern). Two numeric kernels: supernodal
   (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
-  blocks per supernode, the larger block products by BLAS) for patterns whose L has at
-  least ``_SUPERNODAL_MIN_NNZ`` nonzeros, and simplicial (``_ldl_numeric``, up-looking)
-  below, where it is as fast. No pivoting: a pivot that vanishes (relative to K's
-  diagonal) or a solve whose backward error stays above ``_BACKWARD_TOL`` after one
-  refinement step hands over to SuperLU. D gives the inertia (Sylvester's law) whether
-  or not K is definite.
+  blocks per supernode, the larger block products by BLAS), and simplicial
+  (``_ldl_numeric``, up-looking), kept as the reference and for patterns whose L has
+  fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros (none by default). No pivoting: a pivot
+  that vanishes (relative to K's diagonal) or a solve whose backward error stays above
+  ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
+  (Sylvester's law) whether or not K is definite.
 * the symmetric fallback: SuperLU (``scipy.sparse.linalg.splu``), MMD on A^T + A with
   diagonal pivots; if those break down, and for a non-symmetric K: SuperLU of the
   symmetrically scaled S K S with threshold pivoting (0.01, diagonal preferred). Rod
@@ -64,9 +64,10 @@ _SUPERNODAL = True
 #: widest supernode (columns): wider ones are split into panels of at most this width
 _MAX_SUPER = 64
 #: relaxed amalgamation: (merged width up to, largest fraction of explicit zeros) rows
-_RELAX = np.array([[1 << 30, 0.0]])
-#: patterns whose L has fewer nonzeros use the simplicial kernel (as fast there)
-_SUPERNODAL_MIN_NNZ = 1_000_000
+_RELAX = np.array([[16, 0.3], [1 << 30, 0.05]])
+#: patterns whose L has fewer nonzeros use the simplicial kernel (0: none do; the
+#: supernodal one measured as fast on S4, 1.4-1.9x faster from 12 x 12 to 50 x 50 arrays)
+_SUPERNODAL_MIN_NNZ = 0
 
 _BACKENDS = ("auto", "superlu")
 _backend = os.environ.get("RODMAG_LINSOLVE", "auto").lower()
@@ -500,48 +501,46 @@ def _supernode_rows(sptr, nrows, Bp, Bi, parent):
 
 
 @nb.njit(cache=True)
-def _supernode_assembly(indptr, indices, pinv, sptr, rptr, rows, col2sup):
+def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup):
     """Where K's entries on or below the permuted diagonal go in the supernodal factor:
     aptr (ns + 1,) int64, and for supernode s, the entries asrc[aptr[s]:aptr[s + 1]]
     (int64 positions in K's CSR data) go to the offsets aoff (int32) of its block, stored
-    by columns (``_sn_numeric``)."""
+    by columns (``_sn_numeric``). Column c of L takes row perm[c] of K (the triangle the
+    simplicial kernel reads too): contiguous reads of K's data."""
     n = indptr.shape[0] - 1
     ns = sptr.shape[0] - 1
     aptr = np.zeros(ns + 1, np.int64)
-    for i in range(n):
-        pi = pinv[i]
-        for p in range(indptr[i], indptr[i + 1]):
-            pj = pinv[indices[p]]
-            if pi >= pj:
-                aptr[col2sup[pj] + 1] += 1
+    for c in range(n):
+        for p in range(indptr[perm[c]], indptr[perm[c] + 1]):
+            if pinv[indices[p]] >= c:
+                aptr[col2sup[c] + 1] += 1
     for s in range(ns):
         aptr[s + 1] += aptr[s]
     asrc = np.empty(aptr[ns], np.int64)
     aoff = np.empty(aptr[ns], np.int32)
-    fill = aptr[:-1].copy()
-    for i in range(n):
-        pi = pinv[i]
-        for p in range(indptr[i], indptr[i + 1]):
-            pj = pinv[indices[p]]
-            if pi >= pj:
-                s = col2sup[pj]
+    q = 0
+    for c in range(n):  # supernode by supernode, in column order
+        s = col2sup[c]
+        m = rptr[s + 1] - rptr[s]
+        for p in range(indptr[perm[c]], indptr[perm[c] + 1]):
+            r = pinv[indices[p]]
+            if r >= c:
                 lo = rptr[s]  # each supernode's rows are sorted: binary search
                 hi = rptr[s + 1]
                 while hi - lo > 1:
                     mid = (lo + hi) // 2
-                    if rows[mid] <= pi:
+                    if rows[mid] <= r:
                         lo = mid
                     else:
                         hi = mid
-                q = fill[s]
                 asrc[q] = p
-                aoff[q] = (pj - sptr[s]) * (rptr[s + 1] - rptr[s]) + (lo - rptr[s])
-                fill[s] = q + 1
+                aoff[q] = (c - sptr[s]) * m + (lo - rptr[s])
+                q += 1
     return aptr, asrc, aoff
 
 
 #: updates of fewer multiply-adds than this are done by loops, larger ones by BLAS
-_SMALL_UPDATE = 512
+_SMALL_UPDATE = 16384
 
 
 @nb.njit(cache=True)
@@ -570,8 +569,8 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
     Bbuf = np.empty(maxm * maxw)
     Cbuf = np.empty(maxm * maxw)
     tmp = np.empty(maxm)
-    relmap = np.empty(n, np.int64)
-    ridx = np.empty(maxm, np.int64)
+    relmap = np.empty(n, np.int32)
+    ridx = np.empty(maxm, np.int32)
     head = np.full(ns, -1, np.int64)  # supernodes waiting to update supernode s
     nxt = np.empty(ns, np.int64)
     ptr = np.empty(ns, np.int64)  # their first row not yet applied
@@ -581,12 +580,13 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
         r0 = rptr[s]
         m = rptr[s + 1] - r0
         x0 = xptr[s]
+        rs = rows[r0:r0 + m]
         for i in range(m):
-            relmap[rows[r0 + i]] = i
-        for q in range(x0, x0 + m * w):
-            Lx[q] = 0.0
+            relmap[rs[i]] = i
+        block = Lx[x0:x0 + m * w]
+        block[:] = 0.0
         for q in range(aptr[s], aptr[s + 1]):
-            Lx[x0 + aoff[q]] += data[asrc[q]]
+            block[aoff[q]] += data[asrc[q]]
         d = head[s]
         while d != -1:
             dn = nxt[d]
@@ -596,43 +596,50 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
             md = rptr[d + 1] - rd
             xd = xptr[d]
             p1 = ptr[d]
-            p2 = p1
-            while p2 < md and rows[rd + p2] < f + w:
-                p2 += 1
-            n1 = p2 - p1
+            rd1 = rows[rd + p1:rd + md]  # d's rows from p1 on
             n2 = md - p1
+            n1 = 0
+            while n1 < n2 and rd1[n1] < f + w:
+                n1 += 1
+            p2 = p1 + n1
             for i in range(n2):
-                ridx[i] = relmap[rows[rd + p1 + i]]
+                ridx[i] = relmap[rd1[i]]
             W = Wbuf[:wd * n1].reshape(wd, n1)  # D L^T of d's rows in s's columns
             for k in range(wd):
                 dk = D[fd + k]
-                base = xd + k * md + p1
+                col = Lx[xd + k * md + p1:xd + k * md + p2]
+                Wk = W[k]
                 for j in range(n1):
-                    W[k, j] = Lx[base + j] * dk
+                    Wk[j] = col[j] * dk
+            # (inner loops run over views from 0: numba then drops its negative-index
+            # wraparound, and LLVM vectorises them)
             if n1 * n2 * wd <= small:
                 for j in range(n1):
-                    for i in range(j, n2):
-                        tmp[i] = 0.0
+                    t = tmp[:n2 - j]
+                    t[:] = 0.0
                     for k in range(wd):
                         a = W[k, j]
-                        base = xd + k * md + p1
-                        for i in range(j, n2):
-                            tmp[i] += Lx[base + i] * a
-                    cb = x0 + (rows[rd + p1 + j] - f) * m
-                    for i in range(j, n2):
-                        Lx[cb + ridx[i]] -= tmp[i]
+                        col = Lx[xd + k * md + p1 + j:xd + (k + 1) * md]
+                        for i in range(t.shape[0]):
+                            t[i] += col[i] * a
+                    cb = x0 + (rd1[j] - f) * m
+                    target = Lx[cb:cb + m]
+                    rj = ridx[j:n2]
+                    for i in range(t.shape[0]):
+                        target[rj[i]] -= t[i]
             else:
                 Bt = Bbuf[:wd * n2].reshape(wd, n2)  # d's rows from p1 on, transposed
                 for k in range(wd):
-                    base = xd + k * md + p1
-                    for i in range(n2):
-                        Bt[k, i] = Lx[base + i]
+                    Bt[k, :] = Lx[xd + k * md + p1:xd + (k + 1) * md]
                 C = Cbuf[:n1 * n2].reshape(n1, n2)
                 np.dot(W.T, Bt, C)
                 for j in range(n1):
-                    cb = x0 + (rows[rd + p1 + j] - f) * m
-                    for i in range(j, n2):
-                        Lx[cb + ridx[i]] -= C[j, i]
+                    cb = x0 + (rd1[j] - f) * m
+                    target = Lx[cb:cb + m]
+                    rj = ridx[j:n2]
+                    cj = C[j, j:]
+                    for i in range(cj.shape[0]):
+                        target[rj[i]] -= cj[i]
             ptr[d] = p2
             if p2 < md:
                 t = col2sup[rows[rd + p2]]
@@ -641,19 +648,21 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
             d = dn
         # dense LDL^T of the supernode's m x w panel, right-looking by columns
         for k in range(w):
-            ck = x0 + k * m
-            dk = Lx[ck + k]
+            colk = Lx[x0 + k * m:x0 + (k + 1) * m]
+            dk = colk[k]
             if not abs(dk) > pivot_tol:
                 return f + k
             D[f + k] = dk
             inv = 1.0 / dk
             for j in range(k + 1, w):
-                a = Lx[ck + j] * inv
-                cj = x0 + j * m
-                for i in range(j, m):
-                    Lx[cj + i] -= a * Lx[ck + i]
-            for i in range(k + 1, m):
-                Lx[ck + i] *= inv
+                a = colk[j] * inv
+                cj = Lx[x0 + j * m + j:x0 + (j + 1) * m]
+                ck = colk[j:]
+                for i in range(cj.shape[0]):
+                    cj[i] -= a * ck[i]
+            below = colk[k + 1:]
+            for i in range(below.shape[0]):
+                below[i] *= inv
         if m > w:
             ptr[s] = w
             t = col2sup[rows[r0 + w]]
@@ -677,9 +686,10 @@ def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b):
         m = rptr[s + 1] - r0
         for k in range(sptr[s + 1] - f):
             xk = x[f + k]
-            base = xptr[s] + k * m
-            for i in range(k + 1, m):
-                x[rows[r0 + i]] -= Lx[base + i] * xk
+            col = Lx[xptr[s] + k * m + k + 1:xptr[s] + (k + 1) * m]
+            rk = rows[r0 + k + 1:r0 + m]
+            for i in range(col.shape[0]):
+                x[rk[i]] -= col[i] * xk
     for i in range(n):
         x[i] /= D[i]
     for s in range(ns - 1, -1, -1):
@@ -687,10 +697,11 @@ def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b):
         r0 = rptr[s]
         m = rptr[s + 1] - r0
         for k in range(sptr[s + 1] - f - 1, -1, -1):
-            base = xptr[s] + k * m
+            col = Lx[xptr[s] + k * m + k + 1:xptr[s] + (k + 1) * m]
+            rk = rows[r0 + k + 1:r0 + m]
             acc = 0.0
-            for i in range(k + 1, m):
-                acc += Lx[base + i] * x[rows[r0 + i]]
+            for i in range(col.shape[0]):
+                acc += col[i] * x[rk[i]]
             x[f + k] -= acc
     out = np.empty(n)
     for i in range(n):
@@ -780,7 +791,7 @@ class _Symbolic:
         pinv[self.perm] = np.arange(self.n)
         self.aptr, self.asrc, self.aoff = _supernode_assembly(
             np.asarray(self.indptr, dtype=np.int64), np.asarray(self.indices, dtype=np.int32),
-            pinv, sptr, self.rptr, self.rows, self.col2sup)
+            self.perm, pinv, sptr, self.rptr, self.rows, self.col2sup)
         self.n_super = int(nrows.size)
         self.nnz_Lx = int(self.xptr[-1])
         self.sptr = sptr

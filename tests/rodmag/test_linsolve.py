@@ -351,10 +351,14 @@ def test_supernodal_values_are_reused_only_when_unreferenced(monkeypatch):
     assert fresh._L is not h._L and np.array_equal(fresh._L, h._L)  # nothing stale left
 
 
-def test_small_patterns_keep_the_simplicial_kernel(monkeypatch):
-    _fresh(monkeypatch)
+def test_the_kernel_is_chosen_by_the_size_of_L(monkeypatch):
     K, _ = _block_matrix(6, 3, "spd", seed=1)
+    _fresh(monkeypatch)
+    nnz_L = ls._symbolic(K).nnz_L
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=nnz_L + 1)
     f = ls.factorize(K)
-    assert not f.supernodal and f._sym.nnz_L < ls._SUPERNODAL_MIN_NNZ
-    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=f._sym.nnz_L)
+    assert not f.supernodal and f._sym.sptr is None  # no supernodes computed
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=nnz_L)
     assert ls.factorize(K).supernodal
+    _fresh(monkeypatch, _SUPERNODAL=False)
+    assert not ls.factorize(K).supernodal
