@@ -15,7 +15,7 @@ n_loc). Entry positions are int32 when the pattern has fewer than 2^31 nonzeros.
 
 :meth:`Pattern.cached` returns the pattern of the same (edofs, row_map, col_map,
 local_dofs) built earlier in the process, if any (the last few patterns, 256 MiB of entry
-tables and keys at most, found by comparing the arrays): repeated solves and sweeps over
+tables at most, keyed by a 128-bit digest of the arrays): repeated solves and sweeps over
 designs of one topology then build it once, and the factorisation's symbolic analysis
 attached to it is reused too.
 """
@@ -37,11 +37,49 @@ _CACHE_MAX_BYTES = 256 * 2**20
 _CACHE: OrderedDict = OrderedDict()
 
 
-def _footprint(item) -> int:
-    """Bytes a cache item (its key arrays, its pattern) holds: the key arrays and the entry
-    table."""
-    arrays, pat = item
-    return sum(a.nbytes for a in arrays) + pat.entry.nbytes
+@nb.njit(cache=True)
+def _mix(z):
+    """splitmix64 finaliser: a bijection of uint64 that spreads every input bit."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@nb.njit(cache=True)
+def _digest(a):
+    """128-bit digest (two uint64) of an int64 array (values >= -1) for the pattern cache.
+
+    Four independent lanes (entries i = k mod 4 go to lane k) of a multiply-xorshift step,
+    a bijection in both the state and the entry; the lanes and the length are combined by
+    the splitmix64 finaliser. Not cryptographic: the inputs are DOF maps, not adversarial.
+    """
+    l0 = np.uint64(0x9E3779B97F4A7C15)
+    l1 = np.uint64(0xD1B54A32D192ED03)
+    l2 = np.uint64(0x8CB92BA72F3D8DD7)
+    l3 = np.uint64(0xABC98388FB8FAC03)
+    p0 = np.uint64(0xFF51AFD7ED558CCD)
+    p1 = np.uint64(0xC4CEB9FE1A85EC53)
+    p2 = np.uint64(0xBF58476D1CE4E5B9)
+    p3 = np.uint64(0x94D049BB133111EB)
+    s = np.uint64(29)
+    n = a.shape[0]
+    i = 0
+    while i + 4 <= n:
+        l0 = (l0 ^ np.uint64(a[i] + 1)) * p0
+        l1 = (l1 ^ np.uint64(a[i + 1] + 1)) * p1
+        l2 = (l2 ^ np.uint64(a[i + 2] + 1)) * p2
+        l3 = (l3 ^ np.uint64(a[i + 3] + 1)) * p3
+        l0 ^= l0 >> s
+        l1 ^= l1 >> s
+        l2 ^= l2 >> s
+        l3 ^= l3 >> s
+        i += 4
+    while i < n:  # the tail, into lane 0
+        l0 = (l0 ^ np.uint64(a[i] + 1)) * p0
+        l0 ^= l0 >> s
+        i += 1
+    m = np.uint64(n)
+    return _mix(_mix(l0 ^ m) ^ l1), _mix(_mix(l2 + m) ^ l3)
 
 
 @nb.njit(cache=True)
@@ -221,24 +259,27 @@ class Pattern:
                local_dofs: np.ndarray | None = None) -> Pattern:
         """The Pattern of these arrays, from the process's cache of recent patterns or built
         and kept (at most ``_CACHE_SIZE`` patterns with ``_CACHE_MAX_BYTES`` of entry tables
-        and keys in all, the oldest dropped first). A pattern is immutable once built, so
-        sharing it is safe.
+        in all, the oldest dropped first). A pattern is immutable once built, so sharing it
+        is safe.
 
-        The cache keeps a copy of the arrays of each pattern and a hit needs them equal
-        (``np.array_equal``, a memory compare: cheaper than hashing them)."""
+        The cache is keyed by the shapes and a 128-bit digest of the arrays
+        (:func:`_digest`, a numba loop: cheaper than a cryptographic hash, and no copy of
+        the arrays is kept)."""
         m = edofs.shape[1] if local_dofs is None else len(local_dofs)
-        if edofs.shape[0] * m * m * 4 > _CACHE_MAX_BYTES:  # too large to keep
+        if edofs.shape[0] * m * m * 4 > _CACHE_MAX_BYTES:  # too large to keep: no digest
             return cls(edofs, row_map, col_map, local_dofs)
-        key = tuple(np.asarray(a, dtype=np.int64)
-                    for a in (edofs, row_map, col_map, () if local_dofs is None else local_dofs))
-        for k, (arrays, pat) in reversed(_CACHE.items()):
-            if all(a.shape == b.shape for a, b in zip(arrays, key)) and all(
-                    np.array_equal(a, b) for a, b in zip(arrays, key)):
-                _CACHE.move_to_end(k)
-                return pat
+        key = []
+        for a in (edofs, row_map, col_map, () if local_dofs is None else local_dofs):
+            a = np.ascontiguousarray(a, dtype=np.int64)
+            key.append((a.shape, *_digest(a.ravel())))
+        key = tuple(key)
+        pat = _CACHE.get(key)
+        if pat is not None:
+            _CACHE.move_to_end(key)
+            return pat
         pat = cls(edofs, row_map, col_map, local_dofs)
-        _CACHE[object()] = (tuple(a.copy() for a in key), pat)
-        while len(_CACHE) > _CACHE_SIZE or sum(_footprint(v) for v in _CACHE.values()) \
+        _CACHE[key] = pat
+        while len(_CACHE) > _CACHE_SIZE or sum(p.entry.nbytes for p in _CACHE.values()) \
                 > _CACHE_MAX_BYTES:
             _CACHE.popitem(last=False)
         return pat

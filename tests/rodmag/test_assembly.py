@@ -80,7 +80,7 @@ def test_cached_pattern_is_shared_only_for_equal_arrays():
 
 def test_cache_keeps_its_byte_bound(monkeypatch):
     edofs, row_map, ke = _random_case(5)
-    small = Pattern(edofs, row_map, row_map).entry.nbytes + edofs.nbytes + 2 * row_map.nbytes
+    small = Pattern(edofs, row_map, row_map).entry.nbytes
     monkeypatch.setattr(assembly, "_CACHE_MAX_BYTES", int(2.5 * small))
     monkeypatch.setattr(assembly, "_CACHE", assembly.OrderedDict())
     pats = [Pattern.cached(np.roll(edofs, k, axis=0), row_map, row_map) for k in range(4)]
@@ -109,3 +109,27 @@ def test_local_dofs_outside_the_block_everywhere_are_dropped():
     assert pat.entry.shape[1] == pat.local_dofs.size
     assert np.allclose(pat.assemble(ke).toarray(),
                        _reference(edofs, planar, planar, ke), atol=1e-12)
+
+
+def test_digest_separates_nearby_arrays():
+    """Every single-entry change, swap, truncation or extension of an array changes the
+    pattern cache's digest (and equal arrays give equal digests)."""
+    rng = np.random.default_rng(9)
+    a = rng.integers(-1, 50, size=200).astype(np.int64)
+    seen = {assembly._digest(a)}
+    assert assembly._digest(a.copy()) in seen
+    variants = []
+    for i in range(0, a.size, 7):
+        b = a.copy()
+        b[i] += 1
+        variants.append(b)
+        for gap in (1, 4):  # neighbours, and entries of the same lane of the digest
+            c = a.copy()
+            c[[i, (i + gap) % a.size]] = c[[(i + gap) % a.size, i]]
+            if not np.array_equal(c, a) and not any(np.array_equal(c, v) for v in variants):
+                variants.append(c)
+    variants += [a[:-1], np.r_[a, -1], np.r_[a, 0], np.zeros(0, np.int64), np.full(1, -1)]
+    for v in variants:
+        d = assembly._digest(np.ascontiguousarray(v))
+        assert d not in seen
+        seen.add(d)
