@@ -242,6 +242,7 @@ class Pattern:
             sub = edofs[:, self.local_dofs]  # (e.g. the out-of-plane DOFs of a planar model)
             used = np.any(row_map[sub] >= 0, axis=0) | np.any(col_map[sub] >= 0, axis=0)
             self.local_dofs = self.local_dofs[used]
+        self._ke_positions: dict = {}  # see _positions_in
         dofs = np.ascontiguousarray(edofs[:, self.local_dofs])
         m = dofs.shape[1]
         start, inc = _row_incidence(dofs, row_map, self.shape[0])
@@ -284,6 +285,19 @@ class Pattern:
             _CACHE.popitem(last=False)
         return pat
 
+    def _positions_in(self, ke_dofs) -> np.ndarray:
+        """Positions of the pattern's local DOFs in ``ke_dofs`` (remembered per ke_dofs)."""
+        key = tuple(int(d) for d in ke_dofs)
+        local = self._ke_positions.get(key)
+        if local is None:
+            where = {d: i for i, d in enumerate(key)}
+            pos = [where.get(int(d), -1) for d in self.local_dofs]
+            if -1 in pos or pos != sorted(pos):
+                raise ValueError(f"ke_dofs {list(key)} must include the pattern's local DOFs "
+                                 f"{self.local_dofs.tolist()} in that order")
+            local = self._ke_positions[key] = np.array(pos, dtype=np.int64)
+        return local
+
     def assemble(self, ke: np.ndarray, ke_dofs: np.ndarray | None = None) -> sp.csr_matrix:
         """CSR matrix of the block from element matrices ke (n_el, n_loc, n_loc).
 
@@ -293,14 +307,10 @@ class Pattern:
         """
         local = self.local_dofs
         if ke_dofs is not None:
-            ke_dofs = np.asarray(ke_dofs, dtype=np.int64)
-            local = np.flatnonzero(np.isin(ke_dofs, self.local_dofs))
-            if local.size != self.local_dofs.size or np.any(ke_dofs[local] != self.local_dofs):
-                raise ValueError(f"ke_dofs {ke_dofs.tolist()} must include the pattern's local "
-                                 f"DOFs {self.local_dofs.tolist()} in that order")
-            if ke.shape[1:] != (ke_dofs.size, ke_dofs.size):
-                raise ValueError(f"ke must be (n_el, {ke_dofs.size}, {ke_dofs.size}) for "
-                                 f"ke_dofs {ke_dofs.tolist()}, got shape {ke.shape}")
+            local = self._positions_in(ke_dofs)
+            if ke.shape[1:] != (len(ke_dofs), len(ke_dofs)):
+                raise ValueError(f"ke must be (n_el, {len(ke_dofs)}, {len(ke_dofs)}) for "
+                                 f"ke_dofs {list(ke_dofs)}, got shape {ke.shape}")
         elif ke.ndim != 3 or ke.shape[1] != ke.shape[2] or (
                 local.size and ke.shape[1] <= local.max()):
             raise ValueError(f"ke must be (n_el, n_loc, n_loc) element matrices over all local "

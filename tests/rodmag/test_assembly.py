@@ -133,3 +133,23 @@ def test_digest_separates_nearby_arrays():
         d = assembly._digest(np.ascontiguousarray(v))
         assert d not in seen
         seen.add(d)
+
+
+def test_assemble_from_element_matrices_over_some_local_dofs():
+    """ke restricted to local DOFs ke_dofs (a superset of the pattern's, in order) assembles
+    to the same block; anything else is refused by name."""
+    edofs, row_map, ke = _random_case(6)
+    local = [0, 2, 5]
+    pat = Pattern(edofs, row_map, row_map, local_dofs=local)
+    ref = _reference(edofs, row_map, row_map, ke, local)
+    for ke_dofs in ([0, 2, 5], [0, 1, 2, 4, 5]):
+        part = np.ascontiguousarray(ke[:, ke_dofs][:, :, ke_dofs])
+        np.testing.assert_allclose(pat.assemble(part, ke_dofs).toarray(), ref, atol=1e-12)
+    with pytest.raises(ValueError, match="must include the pattern's local DOFs"):
+        pat.assemble(ke[:, [0, 2]][:, :, [0, 2]], [0, 2])
+    with pytest.raises(ValueError, match="in that order"):
+        pat.assemble(ke[:, [5, 2, 0]][:, :, [5, 2, 0]], [5, 2, 0])
+    with pytest.raises(ValueError, match=r"ke must be \(n_el, 3, 3\)"):
+        pat.assemble(ke, [0, 2, 5])
+    with pytest.raises(ValueError, match="all local DOFs"):
+        pat.assemble(ke[:, :3, :3])  # a restricted ke needs its ke_dofs
