@@ -438,6 +438,12 @@ class System:
         self._last_ke = (ke, ke_dofs)
         return self._fe, ke, self._energy
 
+    def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
+        """r - lam F in place (F the dead nodal loads; nothing to do without loads)."""
+        if self._loaded:
+            r -= lam * self.loads
+        return r
+
     def position_terms(self, state: State, lam: float):
         """Residual and position Hessian at fixed rotations, for a uniform field.
 
@@ -454,7 +460,7 @@ class System:
             raise ValueError("the network has no free position DOFs")
         fp, kp = evaluate_positions(self.elements, state.x, state.R, self._uniform_field[0], lam,
                                     parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
-        r = scatter_vector(self._edofs_pos, fp, self.n_dofs) - lam * self.loads
+        r = self._minus_loads(scatter_vector(self._edofs_pos, fp, self.n_dofs), lam)
         r.reshape(-1, 6)[:, 3:] = 0.0
         K = self.position_pattern[0].assemble(kp, ke_dofs=_POSITION_LOCAL_DOFS)
         return r, K
@@ -474,11 +480,13 @@ class System:
         """:meth:`evaluate`, plus a fifth value: True when every element's stretch is
         positive (``rodmag.solver.stretches``), from the strains the element kernel gave."""
         fe, ke, energy = self._element_terms(state, lam)
-        r = scatter_vector(self.edofs, fe, self.n_dofs) - lam * self.loads
+        r = self._minus_loads(scatter_vector(self.edofs, fe, self.n_dofs), lam)
         K = self._with_moments(self._with_foundations(
             self.pattern.assemble(ke, self._ke_dofs), state.x), lam) if tangent else None
-        u = (state.x - self.X0).ravel()
-        work = lam * (self.loads.reshape(-1, 6)[:, :3].ravel() @ u)
+        work = 0.0
+        if self._loaded:
+            u = (state.x - self.X0).ravel()
+            work = lam * (self.loads.reshape(-1, 6)[:, :3].ravel() @ u)
         energies = dict(elastic=float(energy[:, 0].sum()), magnetic=float(energy[:, 1].sum()),
                         external_work=float(work))
         if len(self.foundations):
