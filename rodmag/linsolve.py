@@ -16,7 +16,7 @@ Backends (chosen automatically, :func:`factorize`):
   (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
   blocks per supernode, the larger block products by BLAS), and simplicial
   (``_ldl_numeric``, up-looking), kept as the reference and for patterns whose L has
-  fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros (none by default). No pivoting: a pivot
+  fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros (S4-sized ones). No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
   ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
   (Sylvester's law) whether or not K is definite.
@@ -64,10 +64,10 @@ _SUPERNODAL = True
 #: widest supernode (columns): wider ones are split into panels of at most this width
 _MAX_SUPER = 64
 #: relaxed amalgamation: (merged width up to, largest fraction of explicit zeros) rows
-_RELAX = np.array([[16, 0.3], [1 << 30, 0.05]])
-#: patterns whose L has fewer nonzeros use the simplicial kernel (0: none do; the
-#: supernodal one measured as fast on S4, 1.4-1.9x faster from 12 x 12 to 50 x 50 arrays)
-_SUPERNODAL_MIN_NNZ = 0
+_RELAX = np.array([[8, 0.2], [1 << 30, 0.02]])
+#: patterns whose L has fewer nonzeros use the simplicial kernel: on S4 (nnz(L) 48 000)
+#: both take 0.7-0.8 ms, from 12 x 12 (2e5) on the supernodal one is faster
+_SUPERNODAL_MIN_NNZ = 100_000
 
 _BACKENDS = ("auto", "superlu")
 _backend = os.environ.get("RODMAG_LINSOLVE", "auto").lower()
@@ -539,8 +539,15 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup):
     return aptr, asrc, aoff
 
 
-#: updates of fewer multiply-adds than this are done by loops, larger ones by BLAS
-_SMALL_UPDATE = 16384
+#: block products of more multiply-adds than this go to BLAS (np.dot), the others to
+#: loops. BLAS is faster per product (19 against 6 Gflop/s on one thread here), but
+#: OpenBLAS's threads spin between calls: on 2 shared cores that doubled the CPU time
+#: of a 100 x 100 factorisation (1.54 s against 0.45 s). Off by default.
+_SMALL_UPDATE = 1 << 62
+#: reuse the values array of a dead factor for the next one of its pattern. It saves the
+#: page faults of a fresh allocation (~10 % of a 100 x 100 factorisation) but keeps one
+#: more array alive: a 100 x 100 solve peaked 0.2 GB higher (2.94 against 2.73 GB). Off.
+_REUSE_VALUES = False
 
 
 @nb.njit(cache=True)
@@ -841,8 +848,8 @@ class LDLFactor:
         # hand the values to the next factorisation of this pattern, unless something
         # else (a copy of this factor) still refers to them
         L = getattr(self, "_L", None)
-        if (getattr(self, "supernodal", False) and getattr(self._sym, "spare", 0) is None
-                and sys.getrefcount(L) <= 3):
+        if (_REUSE_VALUES and getattr(self, "supernodal", False)
+                and getattr(self._sym, "spare", 0) is None and sys.getrefcount(L) <= 3):
             self._sym.spare = L
 
     def _superlu(self):
@@ -939,7 +946,7 @@ def _ldl(K, supernodal: bool | None = None):
         sym.supernodes()
         # the values array of a factor no longer used (``LDLFactor.__del__``): reusing it
         # saves the operating system's page faults and zeroing on a fresh allocation
-        Lx, sym.spare = sym.spare, None
+        Lx, sym.spare = (sym.spare if _REUSE_VALUES else None), None
         if Lx is None:
             Lx = np.empty(sym.nnz_Lx)
         bad = _sn_numeric(sym.sptr, sym.rptr, sym.rows, sym.xptr, sym.col2sup, sym.aptr,

@@ -333,7 +333,7 @@ def test_supernodal_vanishing_pivot_hands_over_to_superlu(monkeypatch):
 
 def test_supernodal_values_are_reused_only_when_unreferenced(monkeypatch):
     import copy
-    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0, _REUSE_VALUES=True)
     K, _ = _block_matrix(8, 3, "spd", seed=9)
     f = ls.factorize(K)
     sym, D = f._sym, f.D.copy()
@@ -349,6 +349,12 @@ def test_supernodal_values_are_reused_only_when_unreferenced(monkeypatch):
     assert np.allclose(h.D, 2.0 * D, rtol=1e-13)
     fresh = ls.factorize(2.0 * K)  # h is alive: a new array
     assert fresh._L is not h._L and np.array_equal(fresh._L, h._L)  # nothing stale left
+    del h, fresh
+    monkeypatch.setattr(ls, "_REUSE_VALUES", False)
+    sym.spare = None
+    f = ls.factorize(K)
+    del f
+    assert sym.spare is None
 
 
 def test_the_kernel_is_chosen_by_the_size_of_L(monkeypatch):
