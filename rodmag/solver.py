@@ -240,7 +240,8 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
                              timed_out)
 
     r, K, _, fscale, positive = system._evaluate(state, lam)
-    rn = float(_norm(system.reduce(r) * scale_vec))
+    r = system.reduce(r)  # the residual on the free DOFs from here on
+    rn = float(_norm(r * scale_vec))
     residuals.append(rn)
     for it in range(options.max_iterations + 1):
         if not np.isfinite(rn):
@@ -256,7 +257,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
             return outcome(state, False, it, "wall-time limit reached", timed_out=True)
         try:
             lu = factorize(K, system.symmetric_tangent)
-            dq_free = -lu.solve(system.reduce(r))
+            dq_free = -lu.solve(r)
         except RuntimeError as exc:  # singular factor
             return outcome(state, False, it, f"tangent is singular ({exc})")
         if system.symmetric_tangent:
@@ -277,14 +278,16 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         if options.relax_positions and alpha * max_angle > options.relax_angle and not quadratic:
             trial = _relax_positions(system, system.apply(state, dq, alpha), lam)
             r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
-            rn_t = float(_norm(system.reduce(r_t) * scale_vec))
+            r_t = system.reduce(r_t)
+            rn_t = float(_norm(r_t * scale_vec))
             if np.isfinite(rn_t):  # the relaxed state is taken as it is
                 best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
         n_trials = options.max_line_search + 1 if options.line_search else 1
         for _ls in range(n_trials if best is None else 0):
             trial = system.apply(state, dq, alpha)
             r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
-            rn_t = float(_norm(system.reduce(r_t) * scale_vec))
+            r_t = system.reduce(r_t)
+            rn_t = float(_norm(r_t * scale_vec))
             if np.isfinite(rn_t) and (best is None or rn_t < best[0]):
                 best = (rn_t, trial, r_t, None, fs_t, pos_t)
                 if rn_t <= (1.0 - 1e-4 * alpha) * rn:
@@ -295,7 +298,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
             return outcome(state, False, it + 1, "line search found no finite state")
         if best[3] is None:  # the best trial was not the last one evaluated
             r_b, K_b, _, fs_b, pos_b = system._evaluate(best[1], lam)
-            best = (best[0], best[1], r_b, K_b, fs_b, pos_b)
+            best = (best[0], best[1], system.reduce(r_b), K_b, fs_b, pos_b)
         rn, state, r, K, fscale, positive = best
         residuals.append(rn)
     return outcome(state, False, options.max_iterations,
