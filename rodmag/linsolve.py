@@ -14,7 +14,7 @@ Backends (chosen automatically, :func:`factorize`):
   is done once and reused by every Newton iteration, increment, path step and inertia
   count (``_symbolic``, cached per pattern). Two numeric kernels: supernodal
   (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
-  blocks per supernode, the larger block products by BLAS), and simplicial
+  blocks per supernode), and simplicial
   (``_ldl_numeric``, up-looking), kept as the reference and for patterns whose L has
   fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros (S4-sized ones). No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
@@ -496,7 +496,14 @@ def _supernode_rows(sptr, nrows, Bp, Bi, parent):
             c = nxt[c]
         if k != rptr[s + 1]:
             raise ValueError("supernode row count mismatch")
-        rows[k0:k] = np.sort(rows[k0:k])
+        below = rows[k0:k]  # insertion sort (np.sort took 4 s to compile)
+        for q in range(1, below.shape[0]):
+            r = below[q]
+            t = q - 1
+            while t >= 0 and below[t] > r:
+                below[t + 1] = below[t]
+                t -= 1
+            below[t + 1] = r
     return rptr, rows, col2sup
 
 
@@ -539,11 +546,6 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup):
     return aptr, asrc, aoff
 
 
-#: block products of more multiply-adds than this go to BLAS (np.dot), the others to
-#: loops. BLAS is faster per product (19 against 6 Gflop/s on one thread here), but
-#: OpenBLAS's threads spin between calls: on 2 shared cores that doubled the CPU time
-#: of a 100 x 100 factorisation (1.54 s against 0.45 s). Off by default.
-_SMALL_UPDATE = 1 << 62
 #: reuse the values array of a dead factor for the next one of its pattern. It saves the
 #: page faults of a fresh allocation (~10 % of a 100 x 100 factorisation) but keeps one
 #: more array alive: a 100 x 100 solve peaked 0.2 GB higher (2.94 against 2.73 GB). Off.
@@ -551,8 +553,7 @@ _REUSE_VALUES = False
 
 
 @nb.njit(cache=True)
-def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, pivot_tol,
-                small):
+def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, pivot_tol):
     """Left-looking supernodal LDL^T (no pivoting) of the matrix whose entries data go into
     the supernodes' blocks by (aptr, asrc, aoff) (``_supernode_assembly``).
 
@@ -560,8 +561,10 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
     rows[rptr[s]:rptr[s + 1]] (its columns first) by w columns, column by column, in
     Lx[xptr[s]:xptr[s + 1]]: L below the diagonal (unit diagonal; the upper part of the
     diagonal block is unused). Each supernode first gathers the updates of the
-    supernodes below it whose rows meet its columns (dense products: loops, or BLAS
-    when a product has more than ``small`` multiply-adds), then factorises its own
+    supernodes below it whose rows meet its columns (dense block products by loops:
+    BLAS (np.dot) is faster per product, 19 against 6 Gflop/s on one thread here, but
+    OpenBLAS's threads spin between calls, and on 2 shared cores that doubled the CPU
+    time of a 100 x 100 factorisation, 1.54 against 0.45 s), then factorises its own
     columns densely. D (n,) gets the pivots. Returns -1, or the column whose pivot |D|
     fell below pivot_tol (the factor is then unusable).
     """
@@ -573,8 +576,6 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
         maxw = max(maxw, sptr[s + 1] - sptr[s])
         maxm = max(maxm, rptr[s + 1] - rptr[s])
     Wbuf = np.empty(maxw * maxw)
-    Bbuf = np.empty(maxm * maxw)
-    Cbuf = np.empty(maxm * maxw)
     tmp = np.empty(maxm)
     relmap = np.empty(n, np.int32)
     ridx = np.empty(maxm, np.int32)
@@ -620,33 +621,19 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
                     Wk[j] = col[j] * dk
             # (inner loops run over views from 0: numba then drops its negative-index
             # wraparound, and LLVM vectorises them)
-            if n1 * n2 * wd <= small:
-                for j in range(n1):
-                    t = tmp[:n2 - j]
-                    t[:] = 0.0
-                    for k in range(wd):
-                        a = W[k, j]
-                        col = Lx[xd + k * md + p1 + j:xd + (k + 1) * md]
-                        for i in range(t.shape[0]):
-                            t[i] += col[i] * a
-                    cb = x0 + (rd1[j] - f) * m
-                    target = Lx[cb:cb + m]
-                    rj = ridx[j:n2]
-                    for i in range(t.shape[0]):
-                        target[rj[i]] -= t[i]
-            else:
-                Bt = Bbuf[:wd * n2].reshape(wd, n2)  # d's rows from p1 on, transposed
+            for j in range(n1):
+                t = tmp[:n2 - j]
+                t[:] = 0.0
                 for k in range(wd):
-                    Bt[k, :] = Lx[xd + k * md + p1:xd + (k + 1) * md]
-                C = Cbuf[:n1 * n2].reshape(n1, n2)
-                np.dot(W.T, Bt, C)
-                for j in range(n1):
-                    cb = x0 + (rd1[j] - f) * m
-                    target = Lx[cb:cb + m]
-                    rj = ridx[j:n2]
-                    cj = C[j, j:]
-                    for i in range(cj.shape[0]):
-                        target[rj[i]] -= cj[i]
+                    a = W[k, j]
+                    col = Lx[xd + k * md + p1 + j:xd + (k + 1) * md]
+                    for i in range(t.shape[0]):
+                        t[i] += col[i] * a
+                cb = x0 + (rd1[j] - f) * m
+                target = Lx[cb:cb + m]
+                rj = ridx[j:n2]
+                for i in range(t.shape[0]):
+                    target[rj[i]] -= t[i]
             ptr[d] = p2
             if p2 < md:
                 t = col2sup[rows[rd + p2]]
@@ -772,13 +759,13 @@ class _Symbolic:
         self.parent, self.Lp = _ldl_symbolic(n, Ap, Ai)
         self.nnz_L = int(self.Lp[-1])
         self._upper = (Ap, Ai, src)
+        del Ap, Ai, src
         self.sptr = None
         self.spare = None  # a supernodal factor's values to reuse (``_ldl``)
         #: the numeric kernel used by default for this pattern
         self.supernodal = bool(_SUPERNODAL and n > 0 and self.nnz_L >= _SUPERNODAL_MIN_NNZ)
         if self.supernodal:
             self.supernodes()
-            self._upper = None  # not needed by the supernodal kernel: recomputed if asked
 
     def supernodes(self):
         """Compute (once) the supernodes: sptr (first columns), rptr and rows (their row
@@ -789,6 +776,9 @@ class _Symbolic:
             return self
         Ap, Ai, _ = self.upper
         Bp, Bi = _strict_lower(Ap, Ai)
+        del Ap, Ai
+        if self.supernodal:
+            self._upper = None  # not needed by the supernodal kernel: recomputed if asked
         sptr, nrows = _supernodes(self.parent, self.Lp, _MAX_SUPER, _RELAX)
         self.rptr, self.rows, self.col2sup = _supernode_rows(sptr, nrows, Bp, Bi, self.parent)
         del Bp, Bi
@@ -950,7 +940,7 @@ def _ldl(K, supernodal: bool | None = None):
         if Lx is None:
             Lx = np.empty(sym.nnz_Lx)
         bad = _sn_numeric(sym.sptr, sym.rptr, sym.rows, sym.xptr, sym.col2sup, sym.aptr,
-                          sym.asrc, sym.aoff, data, Lx, D, _PIVOT_TOL * dmax, _SMALL_UPDATE)
+                          sym.asrc, sym.aoff, data, Lx, D, _PIVOT_TOL * dmax)
         L = Lx
     else:
         Ap, Ai, src = sym.upper

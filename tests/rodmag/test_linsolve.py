@@ -183,8 +183,8 @@ def _fresh(monkeypatch, **settings):
 @pytest.mark.parametrize("kind", ["spd", "dominant", "shifted"])
 @pytest.mark.parametrize("settings", [
     {},  # the defaults
-    {"_MAX_SUPER": 5, "_SMALL_UPDATE": 0},  # narrow panels, every update by BLAS
-    {"_RELAX": np.array([[16, 0.9], [1 << 30, 0.5]]), "_SMALL_UPDATE": 1 << 60},  # loops
+    {"_MAX_SUPER": 5},  # narrow panels
+    {"_RELAX": np.array([[16, 0.9], [1 << 30, 0.5]])},  # many explicit zeros
 ])
 def test_supernodal_matches_the_simplicial_reference(monkeypatch, kind, settings):
     _fresh(monkeypatch, **settings)
