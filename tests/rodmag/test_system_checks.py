@@ -83,3 +83,24 @@ def test_evaluate_force_scale_and_stretch_flag_from_the_kernel_strains():
     _, _, _, scale, positive = S._evaluate(bad, 0.4)
     assert scale == S.force_scale(bad, 0.4)
     assert not positive and stretches(S, bad)[2] < 0.0
+
+
+def test_planar_position_terms_equal_the_full_kernel_assembled():
+    """In a planar model the position pattern keeps 4 of the 6 position DOFs; the
+    positions-only kernel restricted to them gives the full kernel's position block."""
+    from rodmag.assembly import scatter_vector
+
+    S = _planar_frame()
+    pat, pos_map = S.position_pattern
+    np.testing.assert_array_equal(pat.local_dofs, [0, 1, 6, 7])
+    st = S.apply(S.initial_state(), S.expand(1e-3 * np.random.default_rng(6).normal(
+        size=S.n_free)))
+    r, K = S.position_terms(st, 0.9)
+    fe, ke, _ = S.element_terms(st, 0.9)
+    K_full = pat.assemble(ke)
+    np.testing.assert_allclose(K.toarray(), K_full.toarray(), rtol=0,
+                               atol=1e-13 * np.abs(K_full.data).max())
+    r_full = scatter_vector(S.edofs, fe, S.n_dofs)
+    keep = pos_map >= 0
+    np.testing.assert_allclose(r[keep], r_full[keep], rtol=0,
+                               atol=1e-13 * np.abs(r_full[keep]).max())
