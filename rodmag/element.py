@@ -97,7 +97,6 @@ _W_ROWS = 27
 #: one version of the block helpers per call site (14 of them); array entries are plain int64
 _I = np.arange(12, dtype=np.int64)
 _ALL_DOFS = np.arange(12, dtype=np.int64)
-_ALL_POSITIONS = np.arange(6, dtype=np.int64)
 
 
 @nb.njit(cache=True)
@@ -536,7 +535,7 @@ def _element_strains(conn, x, R, Da, Db, L0, strains):
 
 @nb.njit(cache=True)
 def _position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp,
-                    kp, loc):
+                    kp):
     """Position residuals and Hessians of elements start..stop-1 at fixed rotations.
 
     With La, Lb (hence psi and Ji = J_l(psi)^-1) fixed, rho = A (x_b - x_a) with
@@ -544,10 +543,8 @@ def _position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment,
     ``A^T n`` (n = C_N (rho - rho0) / L0) and on x_a its opposite, and the Hessian is
     ``[[S, -S], [-S, S]]`` with ``S = A^T diag(C_N / L0) A``. In a uniform field B (E4)
     does not depend on the positions and (E5) adds ``-/+ lam A M_1 B``.
-    fp (n_el, 6) = [f_a, f_b]; kp (n_el, m, m) holds the rows and columns loc (m,) of the
-    Hessian in the DOF order [x_a, x_b] (all 6, or e.g. the in-plane ones).
+    fp (n_el, 6) = [f_a, f_b], kp (n_el, 6, 6) in the DOF order [x_a, x_b].
     """
-    m = loc.shape[0]
     for e in range(start, stop):
         ia = conn[e, 0]
         ib = conn[e, 1]
@@ -570,33 +567,34 @@ def _position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment,
         d0 = CN[e, 0] / l0
         d1 = CN[e, 1] / l0
         d2 = CN[e, 2] / l0
-        for a in range(m):
-            for b in range(a, m):
-                i = min(loc[a] % 3, loc[b] % 3)
-                j = max(loc[a] % 3, loc[b] % 3)
+        for i in range(3):
+            for j in range(i, 3):
                 w = d0 * A[i] * A[j] + d1 * A[3 + i] * A[3 + j] + d2 * A[6 + i] * A[6 + j]
-                if (loc[a] < 3) != (loc[b] < 3):  # x_a-x_b coupling
-                    w = -w
-                kp[e, a, b] = w
-                kp[e, b, a] = w
+                kp[e, i, j] = w
+                kp[e, j, i] = w
+                kp[e, 3 + i, 3 + j] = w
+                kp[e, 3 + j, 3 + i] = w
+                kp[e, i, 3 + j] = -w
+                kp[e, j, 3 + i] = -w
+                kp[e, 3 + i, j] = -w
+                kp[e, 3 + j, i] = -w
 
 
 @nb.njit(cache=True, parallel=True)
-def _position_terms(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp, loc):
+def _position_terms(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp):
     """:func:`_position_range` over all elements, in parallel chunks of _CHUNK."""
     n_el = conn.shape[0]
     n_chunks = (n_el + _CHUNK - 1) // _CHUNK
     for ch in nb.prange(n_chunks):
         _position_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db, L0,
-                        rho0, CN, axial_moment, B, lam, fp, kp, loc)
+                        rho0, CN, axial_moment, B, lam, fp, kp)
 
 
 @nb.njit(cache=True)
-def _position_terms_serial(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp,
-                           loc):
+def _position_terms_serial(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp):
     """Same as :func:`_position_terms` on one thread."""
     _position_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam,
-                    fp, kp, loc)
+                    fp, kp)
 
 
 # ---------------------------------------------------------------- element arrays and wrappers
@@ -663,7 +661,7 @@ def evaluate_elements(elements: ElementArrays, x, R, B, dB, d2B, lam: float, fe,
 
 
 def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp=None,
-                       parallel: bool = False, kp_dofs=None):
+                       parallel: bool = False):
     """Position residuals and Hessians of every element at fixed rotations, uniform field.
 
     The position part of :func:`evaluate_elements` (with the rotations held fixed the
@@ -681,20 +679,17 @@ def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp
     lam : float
         Load factor scaling B.
     fp, kp : arrays, optional
-        Output buffers (n_el, 6) and (n_el, m, m) float, allocated when not given.
+        Output buffers (n_el, 6) and (n_el, 6, 6) float, allocated when not given.
     parallel : bool
         Use the multi-threaded kernel.
-    kp_dofs : (m,) int, optional
-        Increasing indices in [x_a, x_b] (0..5) of the Hessian rows and columns to return
-        (e.g. the in-plane ones: a planar model needs 4 of 6); default all 6.
 
     Returns
     -------
     fp : (n_el, 6) float, N
         Forces on [x_a, x_b] (the gradient of the element energy).
-    kp : (n_el, m, m) float, N/m
-        Position Hessians, DOF order [x_a, x_b] (rows and columns ``kp_dofs``); equal to the
-        position blocks of the full tangent in a uniform field.
+    kp : (n_el, 6, 6) float, N/m
+        Position Hessians, DOF order [x_a, x_b]; equal to the position blocks of the full
+        tangent in a uniform field.
     """
     conn = elements.connectivity
     n_el = conn.shape[0]
@@ -710,23 +705,17 @@ def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp
         raise ValueError(f"B must be one finite field vector (3,) T, got {B.tolist()}")
     if not np.isfinite(lam):
         raise ValueError(f"lam must be a finite load factor, got {lam!r}")
-    loc = _ALL_POSITIONS if kp_dofs is None else np.asarray(kp_dofs, dtype=np.int64)
-    if loc.ndim != 1 or (loc.size and (loc.min() < 0 or loc.max() > 5
-                                       or np.any(np.diff(loc) <= 0))):
-        raise ValueError(f"kp_dofs must be increasing indices in 0..5 ([x_a, x_b]), got "
-                         f"{loc.tolist()}")
-    m = loc.size
     fp = np.empty((n_el, 6)) if fp is None else fp
-    kp = np.empty((n_el, m, m)) if kp is None else kp
-    if fp.shape != (n_el, 6) or kp.shape != (n_el, m, m):
-        raise ValueError(f"fp, kp must have shapes ({n_el}, 6), ({n_el}, {m}, {m}), got "
+    kp = np.empty((n_el, 6, 6)) if kp is None else kp
+    if fp.shape != (n_el, 6) or kp.shape != (n_el, 6, 6):
+        raise ValueError(f"fp, kp must have shapes ({n_el}, 6), ({n_el}, 6, 6), got "
                          f"{fp.shape}, {kp.shape}")
     kernel = _position_terms if parallel else _position_terms_serial
     kernel(conn, np.ascontiguousarray(x), np.ascontiguousarray(R), elements.reference_triad_a,
            elements.reference_triad_b, elements.reference_length,
            elements.reference_relative_translation, elements.stretch_shear_stiffness,
            elements.axial_magnetic_moment, np.ascontiguousarray(B.reshape(1, 3)), float(lam),
-           fp, kp, np.ascontiguousarray(loc))
+           fp, kp)
     return fp, kp
 
 

@@ -458,15 +458,12 @@ class System:
             raise ValueError(f"position_terms needs a uniform field, got {self.field!r}")
         if self.position_pattern is None:
             raise ValueError("the network has no free position DOFs")
-        pat = self.position_pattern[0]
-        # the Hessian rows the pattern needs (planar: 4 of the 6), as indices in [x_a, x_b]
-        kp_dofs = np.searchsorted(_POSITION_LOCAL_DOFS, pat.local_dofs)
         fp, kp = evaluate_positions(self.elements, state.x, state.R, self._uniform_field[0], lam,
-                                    parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS,
-                                    kp_dofs=kp_dofs)
+                                    parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
         r = self._minus_loads(scatter_vector(self._edofs_pos, fp, self.n_dofs), lam)
         r.reshape(-1, 6)[:, 3:] = 0.0
-        return r, pat.assemble(kp, ke_dofs=pat.local_dofs)
+        K = self.position_pattern[0].assemble(kp, ke_dofs=_POSITION_LOCAL_DOFS)
+        return r, K
 
     def evaluate(self, state: State, lam: float, tangent: bool = True):
         """Residual, tangent, energies and force scale of a state at load factor ``lam``.

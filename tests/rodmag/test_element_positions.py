@@ -89,19 +89,13 @@ def test_position_terms_equal_the_full_kernel_position_blocks(kernel):
                        np.zeros((1, 3, 3)), np.zeros((1, 3, 3, 3)), lam, fe, ke,
                        np.zeros((n_el, 2)), np.zeros((n_el, 6)), np.arange(12))
     fp, kp = np.zeros((n_el, 6)), np.zeros((n_el, 6, 6))
-    kernel(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp, np.arange(6))
+    kernel(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp)
     f_full = fe[:, POS]
     k_full = ke[:, POS][:, :, POS]
     scale_f = np.abs(f_full).max(axis=1, keepdims=True)
     scale_k = np.abs(k_full).max(axis=(1, 2), keepdims=True)
     assert np.all(np.abs(fp - f_full) <= 1e-13 * scale_f)
     assert np.all(np.abs(kp - k_full) <= 1e-13 * scale_k)
-    # some rows and columns only (the in-plane ones of a planar model): that part, exactly
-    loc = np.array([0, 1, 3, 4])
-    kp_part = np.zeros((n_el, 4, 4))
-    kernel(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, np.zeros((n_el, 6)), kp_part,
-           loc)
-    np.testing.assert_array_equal(kp_part, kp[:, loc][:, :, loc])
 
 
 def _frame_system(field, loads=True):
@@ -152,9 +146,5 @@ def test_position_terms_refuse_a_field_with_gradients_and_bad_input():
         evaluate_positions(S.elements, st.x, st.R, [1.0, 2.0], 1.0)
     with pytest.raises(ValueError, match="x must be"):
         evaluate_positions(S.elements, st.x[:3], st.R, [0.0, 0.0, 1.0], 1.0)
-    with pytest.raises(ValueError, match="kp_dofs must be increasing"):
-        evaluate_positions(S.elements, st.x, st.R, [0.0, 0.0, 1.0], 1.0, kp_dofs=[3, 0])
-    with pytest.raises(ValueError, match="kp_dofs must be increasing"):
-        evaluate_positions(S.elements, st.x, st.R, [0.0, 0.0, 1.0], 1.0, kp_dofs=[0, 6])
     with pytest.raises(ValueError, match="finite load factor"):
         evaluate_positions(S.elements, st.x, st.R, [0.0, 0.0, 1.0], float("nan"))
