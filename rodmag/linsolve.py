@@ -14,9 +14,10 @@ Backends (chosen automatically, :func:`factorize`):
   is done once and reused by every Newton iteration, increment, path step and inertia
   count (``_symbolic``, cached per pattern). Two numeric kernels: supernodal
   (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
-  blocks per supernode), and simplicial
-  (``_ldl_numeric``, up-looking), kept as the reference and for patterns whose L has
-  fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros (S4-sized ones). No pivoting: a pivot
+  blocks per supernode; 2.65x faster than the simplicial one on the 100 x 100 lattice
+  tangent, ``benchmarks/bench_linsolve.py``), and simplicial (``_ldl_numeric``,
+  up-looking), kept as the reference and for patterns whose L has fewer than
+  ``_SUPERNODAL_MIN_NNZ`` nonzeros (S4-sized ones). No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
   ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
   (Sylvester's law) whether or not K is definite.
