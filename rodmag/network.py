@@ -727,7 +727,14 @@ class Network:
 
         ``magnetic_model`` ("continuum" or "rotation") decides how the axial magnetization
         enters: as ``axial_magnetic_moment`` (continuum) or carried with the section.
+        The arrays are the caller's (a copy of those the network keeps between solves).
         """
+        return ElementArrays(*(a.copy() for a in self._shared_element_arrays(magnetic_model)))
+
+    def _shared_element_arrays(self, magnetic_model: str) -> ElementArrays:
+        """The element arrays the network keeps between solves, not copied: for a
+        ``System``, which never writes into them (a 100 x 100 array would otherwise hold them
+        twice, 0.18 GiB)."""
         if magnetic_model not in ("continuum", "rotation"):
             raise ValueError(
                 f"magnetic_model must be 'continuum' or 'rotation', got {magnetic_model!r}"
@@ -737,8 +744,8 @@ class Network:
             raise ValueError("the network has no rods")
         key = (magnetic_model, self.residual_bending_flexibility, n_el, len(self.rods))
         cached = self._element_cache.get(key)
-        if cached is not None:  # a copy: callers may change theirs
-            return ElementArrays(*(a.copy() for a in cached))
+        if cached is not None:
+            return cached
         X = self._X.array
         conn = self._conn.array.copy()
         Da = self._Da.array.copy()
@@ -787,11 +794,10 @@ class Network:
             stretch_shear_stiffness=CN, bend_twist_stiffness=CM, carried_magnetic_moment=mc,
             axial_magnetic_moment=axial, rod_index=rod_of,
         )
-        # kept for the next solve of this network (copies are handed out: a copy costs a
-        # few per cent of building them, and read-only arrays would make numba compile
-        # every kernel again for that type)
+        # kept for the next solve of this network (writable: read-only arrays are another
+        # numba type, and every kernel would be compiled again for them)
         self._element_cache[key] = out
-        return ElementArrays(*(a.copy() for a in out))
+        return out
 
     # ------------------------------------------------------------------ notebook and files
     def __repr__(self) -> str:

@@ -178,7 +178,7 @@ class System:
         self.network = network
         self.field = field
         self.magnetic_model = magnetic_model
-        self.elements: ElementArrays = network.element_arrays(magnetic_model)
+        self.elements: ElementArrays = network._shared_element_arrays(magnetic_model)
         self.X0 = network.reference_positions
         self.n_nodes = self.X0.shape[0]
         self.n_dofs = 6 * self.n_nodes

@@ -136,3 +136,25 @@ def test_storage_grows_and_element_arrays_follow_the_network():
     back = rm.Network.from_dict(net.to_dict())
     for p, q in zip(back.constraint_arrays(), (fixed, value)):
         np.testing.assert_array_equal(p, q)
+
+
+def test_solves_and_sensitivities_leave_the_kept_element_arrays_alone():
+    """Systems read the network's kept element arrays without copying them: solving,
+    path following and sensitivities must not write into them."""
+    from rodmag import sensitivity as rs
+
+    net = rm.Network()
+    a, b, c = net.add_nodes([[0, 0, 0], [10e-3, 0, 0], [10e-3, 8e-3, 0]])
+    net.add_rods([a, b], [b, c], section=_sections()[1], material=MAT, elements=6,
+                 magnetization=[[8e4, 0, 0], [0, 5e4, 0]])
+    net.fix(a)
+    fresh = rm.Network.from_dict(net.to_dict())
+    field = rm.UniformField([0.0, 0.01, 0.02])
+    for model in ("continuum", "rotation"):
+        res = rm.solve(net, field, magnetic_model=model)
+        assert res.converged
+        rs.sensitivity(res, [rs.ElasticEnergy()], ("magnetization", "width", "field"))
+    rm.follow_path(net, field, max_load_factor=0.5, arc_length=0.2)
+    for model in ("continuum", "rotation"):
+        for kept, ref in zip(net._shared_element_arrays(model), fresh.element_arrays(model)):
+            np.testing.assert_array_equal(kept, ref)
