@@ -195,6 +195,11 @@ class _Rows:
         self.n += k
         return first
 
+    def trim(self) -> None:
+        """Drop the growth slack (reallocate to the rows in use)."""
+        if self._data.shape[0] > self.n:
+            self._data = self._data[:self.n].copy()
+
     def __len__(self) -> int:
         return self.n
 
@@ -746,10 +751,13 @@ class Network:
         cached = self._element_cache.get(key)
         if cached is not None:
             return cached
+        for rows in (self._X, self._conn, self._Da, self._Db, self._rod_of):
+            rows.trim()  # the growth slack goes before a solve (up to half the storage)
+        # views of the network's own storage (append-only: later rods reallocate it)
         X = self._X.array
-        conn = self._conn.array.copy()
-        Da = self._Da.array.copy()
-        Db = self._Db.array.copy()
+        conn = self._conn.array
+        Da = self._Da.array
+        Db = self._Db.array
         # reference strains (E1-E2 at the reference state, with unit lengths): rho0, psi0
         ref = np.empty((n_el, 6))
         _element_strains(conn, X, np.broadcast_to(np.eye(3), (X.shape[0], 3, 3)).copy(),
@@ -758,7 +766,7 @@ class Network:
         psi0 = np.ascontiguousarray(ref[:, 3:])
         L0 = np.sqrt(np.einsum("ei,ei->e", rho0, rho0))
         # per-rod constants, broadcast to the elements
-        rod_of = self._rod_of.array.copy()
+        rod_of = self._rod_of.array
         stiffness = {}  # one per distinct (section, material): a lattice repeats a few
         per_rod = [stiffness.get((r.section, r.material))
                    or stiffness.setdefault((r.section, r.material),
