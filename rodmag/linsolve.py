@@ -509,12 +509,13 @@ def _supernode_rows(sptr, nrows, Bp, Bi, parent):
 
 
 @nb.njit(cache=True)
-def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup):
+def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup, like):
     """Where K's entries on or below the permuted diagonal go in the supernodal factor:
     aptr (ns + 1,) int64, and for supernode s, the entries asrc[aptr[s]:aptr[s + 1]]
-    (int64 positions in K's CSR data) go to the offsets aoff (int32) of its block, stored
-    by columns (``_sn_numeric``). Column c of L takes row perm[c] of K (the triangle the
-    simplicial kernel reads too): contiguous reads of K's data."""
+    (positions in K's CSR data, of the dtype of ``like``: int32 when K has fewer than 2^31
+    entries) go to the offsets aoff (int32) of its block, stored by columns
+    (``_sn_numeric``). Column c of L takes row perm[c] of K (the triangle the simplicial
+    kernel reads too): contiguous reads of K's data."""
     n = indptr.shape[0] - 1
     ns = sptr.shape[0] - 1
     aptr = np.zeros(ns + 1, np.int64)
@@ -524,7 +525,7 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup):
                 aptr[col2sup[c] + 1] += 1
     for s in range(ns):
         aptr[s + 1] += aptr[s]
-    asrc = np.empty(aptr[ns], np.int64)
+    asrc = np.empty(aptr[ns], like.dtype)
     aoff = np.empty(aptr[ns], np.int32)
     q = 0
     for c in range(n):  # supernode by supernode, in column order
@@ -787,9 +788,14 @@ class _Symbolic:
         np.cumsum(nrows * np.diff(sptr), out=self.xptr[1:])
         pinv = np.empty(self.n, np.int64)
         pinv[self.perm] = np.arange(self.n)
+        if int((nrows * np.diff(sptr)).max()) >= 2**31:
+            raise ValueError(f"a supernode of {int((nrows * np.diff(sptr)).max())} values: "
+                             "more than the int32 offsets of the factor's blocks allow")
+        small = self.indices.shape[0] < 2**31  # int32 positions in K's data then
         self.aptr, self.asrc, self.aoff = _supernode_assembly(
             np.asarray(self.indptr, dtype=np.int64), np.asarray(self.indices, dtype=np.int32),
-            self.perm, pinv, sptr, self.rptr, self.rows, self.col2sup)
+            self.perm, pinv, sptr, self.rptr, self.rows, self.col2sup,
+            np.empty(0, np.int32 if small else np.int64))
         self.n_super = int(nrows.size)
         self.nnz_Lx = int(self.xptr[-1])
         self.sptr = sptr
