@@ -550,7 +550,7 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup, 
 
 #: reuse the values array of a dead factor for the next one of its pattern. It saves the
 #: page faults of a fresh allocation (~10 % of a 100 x 100 factorisation) but keeps one
-#: more array alive: a 100 x 100 solve peaked 0.2 GB higher (2.94 against 2.73 GB). Off.
+#: more array alive: a 100 x 100 solve peaked 0.19 GiB higher (2.76 against 2.57). Off.
 _REUSE_VALUES = False
 
 
