@@ -1,4 +1,5 @@
-"""rodmag.linsolve: the LDL^T path against SuperLU, its symbolic reuse, inertia, fallbacks."""
+"""rodmag.linsolve: the LDL^T path against SuperLU, its symbolic reuse, inertia, fallbacks, and
+the supernodal kernel against the simplicial reference (`_ldl_numeric`)."""
 
 import numpy as np
 import pytest
