@@ -22,7 +22,8 @@ Backends (chosen automatically, :func:`factorize`):
   ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
   (Sylvester's law) whether or not K is definite.
 * the symmetric fallback: SuperLU (``scipy.sparse.linalg.splu``), MMD on A^T + A with
-  diagonal pivots; if those break down, and for a non-symmetric K: SuperLU of the
+  diagonal pivots, each solve checked by its backward error (a tiny accepted pivot gives a
+  wrong solve); if those break down, and for a non-symmetric K: SuperLU of the
   symmetrically scaled S K S with threshold pivoting (0.01, diagonal preferred). Rod
   tangents have a symmetric pattern but N/m and N m blocks: unscaled partial pivoting
   fills them ~20x more (40x slower on S4).
@@ -985,11 +986,44 @@ class _ScaledLU:
         return s * self._lu.solve(s * b)
 
 
+class _CheckedLU:
+    """SuperLU with the symmetric ordering and diagonal pivots, its solves checked.
+
+    Diagonal pivoting accepts any non-zero pivot: a tiny one (say 1e-20 of the diagonal)
+    gives a factor whose solves are wrong without an error. A solve whose backward error
+    |K x - b| / (|K| |x| + |b|) (inf norms, per column) exceeds ``_BACKWARD_TOL`` is handed
+    to the threshold-pivoted :class:`_ScaledLU`. ``perm_r``, ``perm_c`` and ``U`` are
+    SuperLU's (the inertia of :func:`negative_pivots`)."""
+
+    def __init__(self, K, lu):
+        self.K = sp.csr_matrix(K)
+        self._lu = lu
+        self.shape = K.shape
+        self.perm_r, self.perm_c, self.U = lu.perm_r, lu.perm_c, lu.U
+        self._Knorm = _max_row_abs_sum(self.K.indptr, np.ascontiguousarray(
+            self.K.data, dtype=float)) if self.K.nnz else 0.0
+        self._pivoted = None
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=float)
+        x = np.asarray(self._lu.solve(b))
+        B, X = b.reshape(b.shape[0], -1), x.reshape(b.shape[0], -1)
+        err = np.abs(B - self.K @ X).max(axis=0) if B.size else np.zeros(B.shape[1])
+        scale = self._Knorm * np.abs(X).max(axis=0, initial=0.0) + np.abs(B).max(
+            axis=0, initial=0.0)
+        if np.all(np.isfinite(err)) and np.all(err <= _BACKWARD_TOL * scale):
+            return x
+        if self._pivoted is None:
+            self._pivoted = _ScaledLU(self.K)
+        return self._pivoted.solve(b)
+
+
 def _splu(K, symmetric: bool):
     if symmetric:
         try:
-            return spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                             options=dict(SymmetricMode=True))
+            return _CheckedLU(K, spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A",
+                                           diag_pivot_thresh=0.0,
+                                           options=dict(SymmetricMode=True)))
         except RuntimeError:
             pass
     return _ScaledLU(K)

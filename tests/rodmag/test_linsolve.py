@@ -369,3 +369,21 @@ def test_the_kernel_is_chosen_by_the_size_of_L(monkeypatch):
     assert ls.factorize(K).supernodal
     _fresh(monkeypatch, _SUPERNODAL=False)
     assert not ls.factorize(K).supernodal
+
+
+def test_superlu_fallback_checks_its_solves():
+    """Both diagonal pivots of a node block 1e-20 (SuperLU's diagonal pivoting accepts them
+    and its solve is wrong): the checked fallback hands the solve to threshold pivoting."""
+    K0, _ = _block_matrix(6, 3, "spd", seed=7)
+    K = _isolated_node_block(K0, 20, 1e-20)
+    b = np.random.default_rng(1).normal(size=(K.shape[0], 2))
+    raw = ls.spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options=dict(SymmetricMode=True))
+    assert not np.allclose(K @ raw.solve(b), b, atol=1e-6)  # the case is a real one
+    f = ls.factorize(K)
+    assert not isinstance(f, ls.LDLFactor)
+    for rhs in (b, b[:, 0]):
+        x = f.solve(rhs)
+        assert x.shape == rhs.shape
+        np.testing.assert_allclose(K @ x, rhs, atol=1e-9 * np.abs(b).max())
+    assert ls.tangent_inertia(K) == int(np.count_nonzero(np.linalg.eigvalsh(K.toarray()) < 0))
