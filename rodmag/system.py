@@ -116,6 +116,25 @@ def _rigid_modes(d: np.ndarray) -> np.ndarray:
     return modes
 
 
+#: held nodes beyond which the rigid-body check first tries a sample of them
+_RANK_SAMPLE = 512
+
+
+def _scaled_rank(rows: np.ndarray, scale: float) -> int:
+    """Rank of constraint rows (k, 6) on the rigid-body modes, rotations scaled by the
+    component's size ``scale`` (m) so that both kinds of mode weigh alike."""
+    if rows.size == 0:
+        return 0
+    rows = rows * np.r_[np.ones(3), np.full(3, 1.0 / scale)][None, :]
+    return int(np.linalg.matrix_rank(rows, tol=1e-9))
+
+
+def _constraint_rank(d: np.ndarray, fixed: np.ndarray, scale: float) -> int:
+    """Rank of the constraints ``fixed`` (m, 6) bool of m nodes at offsets d (m, 3) m from
+    the centre, on the six rigid-body modes."""
+    return _scaled_rank(_rigid_modes(d)[fixed], scale)
+
+
 class RigidBodyModeError(ValueError):
     """The supports leave a rigid-body motion free; the message names the free nodes."""
 
@@ -343,9 +362,17 @@ class System:
                 continue
             X = self.X0[nodes]
             c = X.mean(axis=0)
+            scale = max(np.abs(X - c).max(), 1e-300)
             # the rigid-body modes (dof, mode) at the nodes that carry a constraint or a tie
             tv = nodes[tied[nodes]]
             held = nodes[held_node[nodes]]
+            if tv.size == 0 and held.size > _RANK_SAMPLE:
+                # the constraints of a sample of the held nodes already fixing all six modes
+                # settle it (rank(sample rows) <= rank(all rows) <= 6); a planar lattice holds
+                # every node, and the full rank computation took 1.6 s at 100 x 100
+                pick = held[np.linspace(0, held.size - 1, _RANK_SAMPLE).astype(np.int64)]
+                if _constraint_rank(self.X0[pick] - c, fixed[pick], scale) == 6:
+                    continue
             modes = _rigid_modes(self.X0[held] - c)
             local = np.empty(n, dtype=np.int64)
             local[held] = np.arange(held.size)
@@ -353,9 +380,7 @@ class System:
             if tv.size:  # a tie makes the modes of a node and its master equal
                 tie_rows = modes[local[tv]] - modes[local[master[tv]]]
                 rows = np.concatenate([rows, tie_rows.reshape(-1, 6)])
-            scale = max(np.abs(X - c).max(), 1e-300)
-            rows = rows * np.r_[np.ones(3), np.full(3, 1.0 / scale)][None, :]
-            rank = np.linalg.matrix_rank(rows, tol=1e-9) if rows.size else 0
+            rank = _scaled_rank(rows, scale)
             if rank < 6:
                 shown = nodes[:12].tolist()
                 more = f" and {nodes.size - 12} more" if nodes.size > 12 else ""

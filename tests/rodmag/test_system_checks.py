@@ -104,3 +104,43 @@ def test_planar_position_terms_equal_the_full_kernel_assembled():
     keep = pos_map >= 0
     np.testing.assert_allclose(r[keep], r_full[keep], rtol=0,
                                atol=1e-13 * np.abs(r_full[keep]).max())
+
+
+def _planar_chain(n_el, supports):
+    """A straight rod along x of n_el elements, held out of plane at every node (z, rx,
+    ry: more held nodes than the check's sample), with in-plane ``supports`` {node id: dofs}."""
+    net = rm.Network()
+    a, b = net.add_nodes([[0, 0, 0], [0.1, 0, 0]])
+    rod = net.add_rod(a, b, section=rm.RectSection(width=1e-3, depth=1e-3),
+                      material=rm.Material(shear_modulus=3e5, bulk_modulus=3e8),
+                      elements=n_el)
+    net.fix(rod.nodes, "z", "rx", "ry")
+    for node, dofs in supports.items():
+        net.fix(node, *dofs)
+    return net
+
+
+def _outside_sample(n_nodes):
+    """A node id the check's sample of the held nodes (here: all nodes) leaves out."""
+    from rodmag.system import _RANK_SAMPLE
+    assert n_nodes > _RANK_SAMPLE
+    sample = set(np.linspace(0, n_nodes - 1, _RANK_SAMPLE).astype(np.int64).tolist())
+    return next(i for i in range(n_nodes // 2, n_nodes) if i not in sample)
+
+
+@pytest.mark.parametrize("case", ["held", "rotation free", "x free"])
+def test_rigid_body_check_of_large_components(case):
+    """The sampled shortcut of the check must give the full check's answer: a support the
+    sample misses still counts, and a free mode is still found."""
+    k = _outside_sample(901)
+    supports, free_modes = {
+        "held": ({0: ("x", "y"), k: ("y",)}, 0),
+        "rotation free": ({k: ("x", "y")}, 1),
+        "x free": ({0: ("y",), k: ("y",)}, 1),
+    }[case]
+    net = _planar_chain(900, supports)
+    if free_modes == 0:
+        System(net)
+    else:
+        with pytest.raises(rm.RigidBodyModeError, match=f"{free_modes} unconstrained"):
+            System(net)
