@@ -66,12 +66,13 @@ def time_size(n: int, repeats: int, *, t: float, elements_per_strut: int, model:
 
 
 def time_cylinder(name, cell, n_around, n_along, *, field=None, strain=None, steps=1,
-                  elements_per_strut=8, repeats=3, model="continuum"):
+                  elements_per_strut=8, repeats=3, model="continuum", joint_model=None):
     from lattices import build_cylinder_network, cylinder
 
     geom = cylinder(cell, n_around, n_along)
     pattern = lt.paper_pattern() if field is not None else None
-    net, sets = build_cylinder_network(geom, paper_material(), elements_per_strut, pattern)
+    net, sets = build_cylinder_network(geom, paper_material(), elements_per_strut, pattern,
+                                       joint_model=joint_model)
     for k in sets["bottom_ring"]:
         net.fix(int(k))
     if strain is not None:
@@ -93,7 +94,10 @@ def cylinder_table(quick: bool, elements_per_strut: int, model: str) -> None:
     mag = lt.paper_magnetic_cell(t=1.0e-3)
     mech = lt.paper_mechanical_cell(t=0.3e-3)
     cases = [("S6 6x6 B", mag, 6, 6, dict(field=0.04, steps=1)),
-             ("S3 10x10 20%", mech, 10, 10, dict(strain=0.2, steps=3)),
+             # the S3 study's plain network: with rigid joint pieces the compressed
+             # cylinder passes limit points near 4 % strain (README, S3), and the load-
+             # controlled solve then takes ~1000-2400 iterations and 90-120 s
+             ("S3 10x10 20%", mech, 10, 10, dict(strain=0.2, steps=3, joint_model="plain")),
              ("10x10 B", mag, 10, 10, dict(field=0.04, steps=1))]
     if not quick:
         cases.append(("30x30 B", mag, 30, 30, dict(field=0.04, steps=1)))
