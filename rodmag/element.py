@@ -516,18 +516,25 @@ def _assemble_elements_serial(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, ax
 
 
 @nb.njit(cache=True)
+def _relative_motion(e, conn, x, R, Da, Db):
+    """Element e's end triad La, relative rotation psi = log(La^T Lb) (E1), Ji = J_l(psi)^-1
+    and relative translation rho = Ji La^T (x_b - x_a) (E2), as tuples."""
+    ia = conn[e, 0]
+    ib = conn[e, 1]
+    La = _tmm(_trow33(R, ia), _trow33(Da, e))
+    Lb = _tmm(_trow33(R, ib), _trow33(Db, e))
+    psi = _log_so3_t(_tmtm(La, Lb))
+    ci = _jlinv_coefficients(_tdot(psi, psi))
+    Ji = _tmatrix_t(psi, ci[0], ci[3])
+    dx = (x[ib, 0] - x[ia, 0], x[ib, 1] - x[ia, 1], x[ib, 2] - x[ia, 2])
+    return La, psi, Ji, _tmv(Ji, _tmtv(La, dx))
+
+
+@nb.njit(cache=True)
 def _element_strains(conn, x, R, Da, Db, L0, strains):
     """Current strains per element: strains (n_el, 6) = [Gamma (3), kappa (3)] (E1, E2)."""
     for e in range(conn.shape[0]):
-        ia = conn[e, 0]
-        ib = conn[e, 1]
-        La = _tmm(_trow33(R, ia), _trow33(Da, e))
-        Lb = _tmm(_trow33(R, ib), _trow33(Db, e))
-        psi = _log_so3_t(_tmtm(La, Lb))
-        ci = _jlinv_coefficients(_tdot(psi, psi))
-        Ji = _tmatrix_t(psi, ci[0], ci[3])
-        dx = (x[ib, 0] - x[ia, 0], x[ib, 1] - x[ia, 1], x[ib, 2] - x[ia, 2])
-        rho = _tmv(Ji, _tmtv(La, dx))
+        _, psi, _, rho = _relative_motion(e, conn, x, R, Da, Db)
         for i in range(3):
             strains[e, i] = rho[i] / L0[e]
             strains[e, 3 + i] = psi[i] / L0[e]
@@ -546,15 +553,7 @@ def _position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment,
     fp (n_el, 6) = [f_a, f_b], kp (n_el, 6, 6) in the DOF order [x_a, x_b].
     """
     for e in range(start, stop):
-        ia = conn[e, 0]
-        ib = conn[e, 1]
-        La = _tmm(_trow33(R, ia), _trow33(Da, e))
-        Lb = _tmm(_trow33(R, ib), _trow33(Db, e))
-        psi = _log_so3_t(_tmtm(La, Lb))
-        ci = _jlinv_coefficients(_tdot(psi, psi))
-        Ji = _tmatrix_t(psi, ci[0], ci[3])
-        dx = (x[ib, 0] - x[ia, 0], x[ib, 1] - x[ia, 1], x[ib, 2] - x[ia, 2])
-        rho = _tmv(Ji, _tmtv(La, dx))
+        La, _, Ji, rho = _relative_motion(e, conn, x, R, Da, Db)
         l0 = L0[e]
         n = (CN[e, 0] * (rho[0] - rho0[e, 0]) / l0, CN[e, 1] * (rho[1] - rho0[e, 1]) / l0,
              CN[e, 2] * (rho[2] - rho0[e, 2]) / l0)
