@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from ._linalg import vector_norm as _norm
 from .assembly import Pattern, scatter_vector
@@ -65,38 +66,6 @@ def _resultants_squared(strains, CN, CM, rho0, psi0, L0, length):
         if not strains[e, 0] * L0[e] / rho0[e, 0] > 0.0:
             positive = False
     return s, positive
-
-
-@nb.njit(cache=True)
-def _components(n, a, b):
-    """Connected components of the graph on n nodes with edges (a[i], b[i]): (count, labels
-    (n,) int64), numbered by their smallest node (as scipy's ``connected_components``)."""
-    parent = np.arange(n)
-    for i in range(a.shape[0]):
-        ra = a[i]
-        while parent[ra] != ra:
-            parent[ra] = parent[parent[ra]]
-            ra = parent[ra]
-        rb = b[i]
-        while parent[rb] != rb:
-            parent[rb] = parent[parent[rb]]
-            rb = parent[rb]
-        if ra < rb:
-            parent[rb] = ra
-        elif rb < ra:
-            parent[ra] = rb
-    labels = np.empty(n, np.int64)
-    count = 0
-    for v in range(n):  # a root is the smallest node of its tree: it comes first
-        r = v
-        while parent[r] != r:
-            r = parent[r]
-        if r == v:
-            labels[v] = count
-            count += 1
-        else:
-            labels[v] = labels[r]
-    return count, labels
 
 
 def _rigid_modes(d: np.ndarray) -> np.ndarray:
@@ -342,7 +311,9 @@ class System:
         conn = self.elements.connectivity
         n = self.n_nodes
         tn = np.flatnonzero(tied)
-        n_comp, labels = _components(n, np.r_[conn[:, 0], tn], np.r_[conn[:, 1], master[tn]])
+        a, b = np.r_[conn[:, 0], tn], np.r_[conn[:, 1], master[tn]]
+        n_comp, labels = connected_components(
+            sp.coo_matrix((np.ones(a.size), (a, b)), shape=(n, n)), directed=False)
         used = np.zeros(n, dtype=bool)
         used[conn.ravel()] = True
         used[tn] = True
