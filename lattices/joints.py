@@ -363,12 +363,11 @@ def add_ribs(net: rm.Network, starts, ends, pieces, *, material: rm.Material, de
     for k in range(n):
         if one[k] is not None:
             w, ends_k, held = one[k]
-            sec = rm.RectSection(width=w * scale[k], depth=depth,
-                                 shear_coefficient=shear_coefficient)
-            out.append([net.add_rod(int(starts[k]), int(ends[k]), section=sec,
-                                    material=material, elements=int(elements), normal=normal,
-                                    magnetization=magnetization[k], rigid_ends=ends_k,
-                                    restrained_ends=held)])
+            out.append(add_zoned_ribs(net, [starts[k]], [ends[k]], np.array([ends_k]),
+                                      np.array([held]), width=w * scale[k], material=material,
+                                      depth=depth, elements=elements,
+                                      magnetization=np.asarray(magnetization[k])[None, :],
+                                      shear_coefficient=shear_coefficient, normal=normal))
             continue
         out.append(_add_pieces(net, int(starts[k]), int(ends[k]), pieces[k], material=material,
                                depth=depth, elements=elements, magnetization=magnetization[k],

@@ -560,8 +560,6 @@ class Network:
 
     def _node_ids(self, nodes, what: str) -> np.ndarray:
         """(k,) int64 node ids, each checked to exist (errors as ``_check_node``)."""
-        if isinstance(nodes, (int, np.integer)) and not isinstance(nodes, bool):
-            return np.array([self._check_node(nodes, what)], dtype=np.int64)
         arr = np.asarray(nodes)
         if arr.ndim == 0:
             return np.array([self._check_node(arr.item(), what)], dtype=np.int64)
@@ -624,10 +622,7 @@ class Network:
         """Fix components of a node (all six if none are named), e.g. ``fix(a, "x", "ry")``;
         ``node`` may also be a sequence of node ids (the same components on each)."""
         comps = self._components(components)
-        if isinstance(node, (int, np.integer)) or np.ndim(node) == 0:
-            nodes = np.array([self._check_node(node)], dtype=np.int64)
-        else:
-            nodes = self._node_ids(node, "node")
+        nodes = self._node_ids(node, "node")
         tied = self._ties.keys() & set(nodes.tolist()) if self._ties else ()
         if tied:
             self._not_tied(min(tied))
