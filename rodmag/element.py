@@ -507,15 +507,6 @@ def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_mom
 
 
 @nb.njit(cache=True)
-def _assemble_elements_serial(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B,
-                              dB, d2B, lam, fe, ke, energy, strains, loc):
-    """Same as :func:`_assemble_elements` on one thread (small networks: no launch cost)."""
-    W = np.empty((_W_ROWS, 12))
-    _assemble_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
-                    axial_moment, B, dB, d2B, lam, fe, ke, energy, strains, loc, W)
-
-
-@nb.njit(cache=True)
 def _relative_motion(e, conn, x, R, Da, Db):
     """Element e's end triad La, relative rotation psi = log(La^T Lb) (E1), Ji = J_l(psi)^-1
     and relative translation rho = Ji La^T (x_b - x_a) (E2), as tuples."""
@@ -589,13 +580,6 @@ def _position_terms(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, 
                         rho0, CN, axial_moment, B, lam, fp, kp)
 
 
-@nb.njit(cache=True)
-def _position_terms_serial(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam, fp, kp):
-    """Same as :func:`_position_terms` on one thread."""
-    _position_range(0, conn.shape[0], conn, x, R, Da, Db, L0, rho0, CN, axial_moment, B, lam,
-                    fp, kp)
-
-
 # ---------------------------------------------------------------- element arrays and wrappers
 class ElementArrays(NamedTuple):
     """The per-element arrays of a network, one row per element, entity-first.
@@ -642,7 +626,6 @@ def evaluate_elements(elements: ElementArrays, x, R, B, dB, d2B, lam: float, fe,
     columns of the tangent (the local DOFs that are ever free: a quarter of the memory for
     a planar model).
     """
-    kernel = _assemble_elements if parallel else _assemble_elements_serial
     n_el = elements.connectivity.shape[0]
     if strains is None:
         strains = np.empty((n_el, 6))
@@ -651,12 +634,18 @@ def evaluate_elements(elements: ElementArrays, x, R, B, dB, d2B, lam: float, fe,
                                                                 or loc.max() > 11)):
         raise ValueError(f"ke must be ({n_el}, {loc.size}, {loc.size}) for the local DOFs "
                          f"{loc.tolist()} (in 0..11), got shape {ke.shape}")
-    kernel(elements.connectivity, x, R, elements.reference_triad_a, elements.reference_triad_b,
-           elements.reference_length, elements.reference_relative_translation,
-           elements.reference_relative_rotation, elements.stretch_shear_stiffness,
-           elements.bend_twist_stiffness, elements.carried_magnetic_moment,
-           elements.axial_magnetic_moment, np.ascontiguousarray(B), np.ascontiguousarray(dB),
-           np.ascontiguousarray(d2B), float(lam), fe, ke, energy, strains, loc)
+    args = (elements.connectivity, x, R, elements.reference_triad_a,
+            elements.reference_triad_b, elements.reference_length,
+            elements.reference_relative_translation, elements.reference_relative_rotation,
+            elements.stretch_shear_stiffness, elements.bend_twist_stiffness,
+            elements.carried_magnetic_moment, elements.axial_magnetic_moment,
+            np.ascontiguousarray(B), np.ascontiguousarray(dB), np.ascontiguousarray(d2B),
+            float(lam), fe, ke, energy, strains, loc)
+    if parallel:
+        _assemble_elements(*args)
+    else:  # one thread: the range kernel itself (a serial driver around it would make numba
+        # optimise the inlined element kernel once more on a cold start, ~1 s)
+        _assemble_range(0, n_el, *args, np.empty((_W_ROWS, 12)))
 
 
 def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp=None,
@@ -709,12 +698,15 @@ def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp
     if fp.shape != (n_el, 6) or kp.shape != (n_el, 6, 6):
         raise ValueError(f"fp, kp must have shapes ({n_el}, 6), ({n_el}, 6, 6), got "
                          f"{fp.shape}, {kp.shape}")
-    kernel = _position_terms if parallel else _position_terms_serial
-    kernel(conn, np.ascontiguousarray(x), np.ascontiguousarray(R), elements.reference_triad_a,
-           elements.reference_triad_b, elements.reference_length,
-           elements.reference_relative_translation, elements.stretch_shear_stiffness,
-           elements.axial_magnetic_moment, np.ascontiguousarray(B.reshape(1, 3)), float(lam),
-           fp, kp)
+    args = (conn, np.ascontiguousarray(x), np.ascontiguousarray(R), elements.reference_triad_a,
+            elements.reference_triad_b, elements.reference_length,
+            elements.reference_relative_translation, elements.stretch_shear_stiffness,
+            elements.axial_magnetic_moment, np.ascontiguousarray(B.reshape(1, 3)), float(lam),
+            fp, kp)
+    if parallel:
+        _position_terms(*args)
+    else:
+        _position_range(0, n_el, *args)
     return fp, kp
 
 

@@ -21,8 +21,8 @@ import rodmag as rm
 from rodmag.element import (
     ElementArrays,
     _assemble_elements,
+    _position_range,
     _position_terms,
-    _position_terms_serial,
     evaluate_positions,
 )
 from rodmag.system import _POSITION_LOCAL_DOFS, System
@@ -68,7 +68,12 @@ def test_position_terms_are_the_derivatives_of_the_reference_energy(seed, angle,
     np.testing.assert_array_equal(kp[0], kp[0].T)
 
 
-@pytest.mark.parametrize("kernel", [_position_terms, _position_terms_serial])
+def _position_range_all(conn, *args):
+    """The serial path of evaluate_positions: the range kernel over every element."""
+    _position_range(0, conn.shape[0], conn, *args)
+
+
+@pytest.mark.parametrize("kernel", [_position_terms, _position_range_all])
 def test_position_terms_equal_the_full_kernel_position_blocks(kernel):
     """Many elements (chunked, not a multiple of the chunk size), uniform field."""
     rng = np.random.default_rng(5)
