@@ -11,7 +11,8 @@ The pattern is built by numba kernels in O(element entries) (``_row_incidence``,
 that touch it, marked in a work array, sorted, and every element entry then looks up its
 position. ``local_dofs`` restricts the pattern to some of the local DOFs (e.g. the position
 DOFs of a rod element), so that its entry table is (n_el, m, m) rather than (n_el, n_loc,
-n_loc). Entry positions are int32 when the pattern has fewer than 2^31 nonzeros.
+n_loc). Entry positions and the CSR indptr are int32 when the pattern has fewer than 2^31
+nonzeros.
 
 :meth:`Pattern.cached` returns the pattern of the same (edofs, row_map, col_map,
 local_dofs) built earlier in the process, if any (the last few patterns, 256 MiB of entry
@@ -254,6 +255,9 @@ class Pattern:
         if self.nnz:
             _pattern_fill(dofs, col_map, start, inc, self.indptr, self.indices, self.entry,
                           self.shape[1])
+        del start, inc, dofs
+        if self.nnz < 2**31:  # as scipy keeps it: K.indptr is then this array, not a copy
+            self.indptr = self.indptr.astype(np.int32)
 
     @classmethod
     def cached(cls, edofs: np.ndarray, row_map: np.ndarray, col_map: np.ndarray,

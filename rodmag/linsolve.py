@@ -95,9 +95,10 @@ def backend() -> str:
 # ------------------------------------------------------------------ LDL^T kernels
 @nb.njit(cache=True)
 def _ldl_symbolic(n, Ap, Ai):
-    """Elimination tree and column counts of L for the upper triangle (CSC Ap, Ai) of a
-    symmetric matrix (T. Davis, LDL)."""
-    parent = np.empty(n, np.int64)
+    """Elimination tree parent (n,) int32 (-1 at roots) and column pointers Lp (n + 1,)
+    int64 of the strict lower L for the upper triangle (CSC Ap, Ai) of a symmetric matrix
+    (T. Davis, LDL)."""
+    parent = np.empty(n, np.int32)
     flag = np.empty(n, np.int64)
     lnz = np.zeros(n, np.int64)
     for k in range(n):
@@ -227,13 +228,15 @@ def _supervariables(indptr, indices):
 
 
 @nb.njit(cache=True)
-def _permuted_upper(indptr, indices, pinv):
+def _permuted_upper(indptr, indices, pinv, like, with_src):
     """The upper triangle of P K P^T by columns: Ap (n+1,) int64, Ai (nnz_u,) int32 rows
-    (sorted in each column), src (nnz_u,) int64 position of each entry in K's CSR data, and
-    diag_pos (n,) int64 positions of K's diagonal entries in its data (-1 if absent)."""
+    (sorted in each column), src (nnz_u,) position of each entry in K's CSR data (of the
+    dtype of ``like``: int32 when K has fewer than 2^31 entries; empty unless
+    ``with_src``), and diag_pos (n,) positions of K's diagonal entries in its data (-1 if
+    absent; ``like``'s dtype)."""
     n = indptr.shape[0] - 1
     Ap = np.zeros(n + 1, np.int64)
-    diag_pos = np.full(n, -1, np.int64)
+    diag_pos = np.full(n, -1, like.dtype)
     for i in range(n):
         pi = pinv[i]
         for p in range(indptr[i], indptr[i + 1]):
@@ -246,7 +249,7 @@ def _permuted_upper(indptr, indices, pinv):
     for k in range(n):
         Ap[k + 1] += Ap[k]
     Ai = np.empty(Ap[n], np.int32)
-    src = np.empty(Ap[n], np.int64)
+    src = np.empty(Ap[n] if with_src else 0, like.dtype)
     fill = Ap[:-1].copy()
     for i in range(n):
         pi = pinv[i]
@@ -255,72 +258,108 @@ def _permuted_upper(indptr, indices, pinv):
             if pi <= pj:
                 q = fill[pj]
                 Ai[q] = pi
-                src[q] = p
+                if with_src:
+                    src[q] = p
                 fill[pj] = q + 1
     for k in range(n):  # insertion sort of each (short) column by row
         for q in range(Ap[k] + 1, Ap[k + 1]):
             r = Ai[q]
-            s = src[q]
+            s = src[q] if with_src else 0
             t = q - 1
             while t >= Ap[k] and Ai[t] > r:
                 Ai[t + 1] = Ai[t]
-                src[t + 1] = src[t]
+                if with_src:
+                    src[t + 1] = src[t]
                 t -= 1
             Ai[t + 1] = r
-            src[t + 1] = s
+            if with_src:
+                src[t + 1] = s
     return Ap, Ai, src, diag_pos
 
 
 def _mmd_order(n, indptr, indices):
     """SuperLU's MMD on A^T + A of a diagonally dominant matrix with this (symmetric) CSR
-    pattern: (n,) new position of each index (the order depends on the pattern only)."""
+    pattern: (n,) new position of each index (the order depends on the pattern only).
+
+    SuperLU computes the order (and its elimination-tree postorder) before it factorises,
+    and only the order is wanted: an incomplete factorisation that drops every
+    off-diagonal entry, one column a panel, gives the same ``perm_c`` with ~5x less
+    memory and in ~40 % of the time of a complete ``splu`` (100 x 100 lattice: 51 against
+    239 MiB, 0.35 against 0.89 s). ``splu`` if it fails."""
     rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
     diag = np.diff(indptr).astype(float) + 1.0
     vals = np.where(rows == indices, diag[rows], -1.0 / diag[rows])
+    del rows
     A = sp.csc_matrix((vals, indices, indptr), shape=(n, n))
-    lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                   options=dict(SymmetricMode=True))
+    del vals
+    opts = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                options=dict(SymmetricMode=True))
+    try:
+        lu = spla.spilu(A, drop_tol=1e300, fill_factor=1.0, relax=1, panel_size=1, **opts)
+    except RuntimeError:  # pragma: no cover - the dropped factor is diagonal, never singular
+        lu = spla.splu(A, **opts)
     return np.asarray(lu.perm_c, dtype=np.int64)
+
+
+@nb.njit(cache=True)
+def _group_graph(indptr, indices, group, first, n_groups):
+    """CSR pattern (gp (n_groups + 1,) int64, gi int32, sorted in each row) of the graph of
+    the supervariables: row g holds the distinct groups of the columns of row first[g]."""
+    mark = np.full(n_groups, -1, np.int64)
+    gp = np.zeros(n_groups + 1, np.int64)
+    for g in range(n_groups):
+        r = first[g]
+        count = 0
+        for p in range(indptr[r], indptr[r + 1]):
+            h = group[indices[p]]
+            if mark[h] != g:
+                mark[h] = g
+                count += 1
+        gp[g + 1] = gp[g] + count
+    gi = np.empty(gp[n_groups], np.int32)
+    mark[:] = -1
+    for g in range(n_groups):
+        r = first[g]
+        k = gp[g]
+        for p in range(indptr[r], indptr[r + 1]):
+            h = group[indices[p]]
+            if mark[h] != g:
+                mark[h] = g
+                gi[k] = h
+                k += 1
+        for q in range(gp[g] + 1, k):  # insertion sort (rows of a CSR pattern come sorted)
+            v = gi[q]
+            t = q - 1
+            while t >= gp[g] and gi[t] > v:
+                gi[t + 1] = gi[t]
+                t -= 1
+            gi[t + 1] = v
+    return gp, gi
 
 
 def _fill_reducing_order(n, indptr, indices):
     """(n,) new position of each row in a fill-reducing order of the symmetric pattern.
 
     Rows with identical patterns (``_supervariables``: the DOFs of a node) are ordered as
-    one: MMD runs on the compressed graph, whose factor is ~k^2 times smaller for k DOFs a
-    node, and each group's rows then follow one another in their own order.
+    one: MMD runs on the compressed graph (``_group_graph``), whose factor is ~k^2 times
+    smaller for k DOFs a node, and each group's rows then follow one another in their own
+    order.
     """
     group = _supervariables(indptr, indices)
     n_groups = int(group[-1]) + 1 if n else 0
     if n_groups == n:
         return _mmd_order(n, indptr, indices)
     first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
-    lengths = indptr[first + 1] - indptr[first]
-    g_rows = np.repeat(np.arange(n_groups), lengths)
-    take = _row_entries(indptr, first, int(lengths.sum()))
-    g_cols = group[indices[take]]
-    G = sp.csr_matrix((np.ones(g_rows.size), (g_rows, g_cols)), shape=(n_groups, n_groups))
-    G.sum_duplicates()
-    G.sort_indices()
-    g_pinv = _mmd_order(n_groups, G.indptr.astype(np.int64), G.indices.astype(np.int64))
+    gp, gi = _group_graph(indptr, indices, group, first, n_groups)
+    del group
+    g_pinv = _mmd_order(n_groups, gp, gi)
+    del gp, gi
     g_order = np.argsort(g_pinv)  # group at each new group position
     counts = np.diff(np.r_[first, n])
     perm = _expand_groups(first, counts, g_order, n)
     pinv = np.empty(n, np.int64)
     pinv[perm] = np.arange(n)
     return pinv
-
-
-@nb.njit(cache=True)
-def _row_entries(indptr, rows, total):
-    """Concatenated data positions indptr[r]..indptr[r + 1] - 1 of the given rows."""
-    out = np.empty(total, np.int64)
-    k = 0
-    for r in rows:
-        for p in range(indptr[r], indptr[r + 1]):
-            out[k] = p
-            k += 1
-    return out
 
 
 @nb.njit(cache=True)
@@ -451,11 +490,12 @@ def _supernodes(parent, Lp, max_width, relax):
 @nb.njit(cache=True)
 def _supernode_rows(sptr, nrows, Bp, Bi, parent):
     """Row structure of each supernode: rptr (ns + 1,) int64 and rows (rptr[-1],) int32,
-    supernode s holding its columns then the rows below them, sorted. (Bp, Bi): the
-    strict lower triangle of the permuted K by columns; parent: the elimination tree."""
+    supernode s holding its columns then the rows below them, sorted, and col2sup (n,)
+    int32, the supernode of each column. (Bp, Bi): the strict lower triangle of the
+    permuted K by columns; parent: the elimination tree."""
     ns = sptr.shape[0] - 1
     n = sptr[ns]
-    col2sup = np.empty(n, np.int64)
+    col2sup = np.empty(n, np.int32)
     for s in range(ns):
         for j in range(sptr[s], sptr[s + 1]):
             col2sup[j] = s
@@ -729,74 +769,102 @@ def _strict_lower(Ap, Ai):
     return Bp, Bi
 
 
+def _same_array(a, b) -> bool:
+    """True when a and b are the same memory read the same way (one array or views of it
+    with the same start, shape, strides and dtype): equal without comparing entries."""
+    return a is b or (a.dtype == b.dtype and a.shape == b.shape and a.strides == b.strides
+                      and a.__array_interface__["data"][0] == b.__array_interface__["data"][0])
+
+
 class _Symbolic:
     """Symbolic LDL^T of one CSR sparsity pattern (n, indptr, indices): a fill-reducing
     order, elimination tree, L's column pointers, and the supernodes (columns, rows, the
     map from K's CSR data into the supernodal factor). Built once per pattern.
 
-    ``Ap, Ai, src`` (the permuted upper triangle and the map into K.data, used by the
-    simplicial ``_ldl_numeric``) are computed when first asked for.
+    ``indptr`` and ``indices`` are kept as given, not copied: they must not change
+    (``_symbolic`` passes an ``assembly.Pattern``'s own, immutable, arrays, or copies).
+    Index arrays over the n columns (perm, parent, col2sup, rows) are int32, positions in
+    K's data (diag_pos, src, asrc) int32 when K has fewer than 2^31 entries. What only the
+    simplicial ``_ldl_numeric`` reads (``upper``: the permuted upper triangle and the map
+    into K.data; ``etree``: parent and Lp) is dropped from a supernodal pattern once its
+    supernodes are built, and recomputed if asked for.
     """
 
     def __init__(self, n, indptr, indices):
+        if n >= 2**31:
+            raise ValueError(f"a matrix of {n} rows: more than the int32 indices allow")
         self.n = n
         self.indptr = indptr
         self.indices = indices
-        ip = np.asarray(indptr, dtype=np.int64)  # one dtype per kernel argument
-        ix = np.asarray(indices, dtype=np.int32)
-        pinv = _fill_reducing_order(n, ip, ix)  # new position of each old index
+        #: an empty array of the dtype of positions in K's data
+        self._like = np.empty(0, np.int32 if indices.shape[0] < 2**31 else np.int64)
+        ip, ix = self._csr()
+        pinv = _fill_reducing_order(n, ip, ix).astype(np.int32)  # new position of each row
         if _POSTORDER and n:
             # postorder the elimination tree: the same fill, but every subtree's columns
             # become contiguous, so the numeric factorisation works on nearby memory
-            Ap, Ai, _, _ = _permuted_upper(ip, ix, pinv)
+            Ap, Ai, _, _ = _permuted_upper(ip, ix, pinv, self._like, False)
             parent, _ = _ldl_symbolic(n, Ap, Ai)
             del Ap, Ai
             post = _postorder(parent)
-            ipost = np.empty(n, np.int64)
-            ipost[post] = np.arange(n)
+            del parent
+            ipost = np.empty(n, np.int32)
+            ipost[post] = np.arange(n, dtype=np.int32)
+            del post
             pinv = ipost[pinv]
-        self.perm = np.empty(n, np.int64)
-        self.perm[pinv] = np.arange(n)
-        Ap, Ai, src, diag_pos = _permuted_upper(ip, ix, pinv)
+            del ipost
+        self.perm = np.empty(n, np.int32)
+        self.perm[pinv] = np.arange(n, dtype=np.int32)
+        Ap, Ai, _, diag_pos = _permuted_upper(ip, ix, pinv, self._like, False)
+        del ip, ix, pinv
         self.diag_pos = diag_pos[diag_pos >= 0]
-        self.parent, self.Lp = _ldl_symbolic(n, Ap, Ai)
-        self.nnz_L = int(self.Lp[-1])
-        self._upper = (Ap, Ai, src)
-        del Ap, Ai, src
+        del diag_pos
+        self._etree = _ldl_symbolic(n, Ap, Ai)
+        self.nnz_L = int(self._etree[1][-1])
+        self._upper = None
         self.sptr = None
         self.spare = None  # a supernodal factor's values to reuse (``_ldl``)
         #: the numeric kernel used by default for this pattern
         self.supernodal = bool(_SUPERNODAL and n > 0 and self.nnz_L >= _SUPERNODAL_MIN_NNZ)
         if self.supernodal:
-            self.supernodes()
+            self.supernodes(Ap, Ai)
 
-    def supernodes(self):
+    def _csr(self):
+        """(indptr int64, indices int32) of the pattern: one dtype per kernel argument."""
+        return (np.asarray(self.indptr, dtype=np.int64),
+                np.asarray(self.indices, dtype=np.int32))
+
+    def _pinv(self):
+        pinv = np.empty(self.n, np.int32)
+        pinv[self.perm] = np.arange(self.n, dtype=np.int32)
+        return pinv
+
+    def supernodes(self, Ap=None, Ai=None):
         """Compute (once) the supernodes: sptr (first columns), rptr and rows (their row
         structures), col2sup, xptr (their blocks' places in the factor's values; nnz_Lx
         values in all, explicit zeros included) and the assembly map aptr, asrc, aoff.
-        Returns self."""
+        (Ap, Ai): the permuted upper triangle, if at hand. Returns self."""
         if self.sptr is not None or self.n == 0:
             return self
-        Ap, Ai, _ = self.upper
+        if Ap is None:
+            Ap, Ai, _ = self.upper
         Bp, Bi = _strict_lower(Ap, Ai)
         del Ap, Ai
-        if self.supernodal:
-            self._upper = None  # not needed by the supernodal kernel: recomputed if asked
-        sptr, nrows = _supernodes(self.parent, self.Lp, _MAX_SUPER, _RELAX)
-        self.rptr, self.rows, self.col2sup = _supernode_rows(sptr, nrows, Bp, Bi, self.parent)
-        del Bp, Bi
+        parent, Lp = self.etree
+        sptr, nrows = _supernodes(parent, Lp, _MAX_SUPER, _RELAX)
+        self.rptr, self.rows, self.col2sup = _supernode_rows(sptr, nrows, Bp, Bi, parent)
+        del Bp, Bi, parent, Lp
+        if self.supernodal:  # not needed by the supernodal kernel: recomputed if asked
+            self._upper = self._etree = None
         self.xptr = np.zeros(nrows.size + 1, np.int64)
         np.cumsum(nrows * np.diff(sptr), out=self.xptr[1:])
-        pinv = np.empty(self.n, np.int64)
-        pinv[self.perm] = np.arange(self.n)
         if int((nrows * np.diff(sptr)).max()) >= 2**31:
             raise ValueError(f"a supernode of {int((nrows * np.diff(sptr)).max())} values: "
                              "more than the int32 offsets of the factor's blocks allow")
-        small = self.indices.shape[0] < 2**31  # int32 positions in K's data then
+        ip, ix = self._csr()
         self.aptr, self.asrc, self.aoff = _supernode_assembly(
-            np.asarray(self.indptr, dtype=np.int64), np.asarray(self.indices, dtype=np.int32),
-            self.perm, pinv, sptr, self.rptr, self.rows, self.col2sup,
-            np.empty(0, np.int32 if small else np.int64))
+            ip, ix, self.perm, self._pinv(), sptr, self.rptr, self.rows, self.col2sup,
+            self._like)
         self.n_super = int(nrows.size)
         self.nnz_Lx = int(self.xptr[-1])
         self.sptr = sptr
@@ -807,17 +875,32 @@ class _Symbolic:
         """(Ap, Ai, src): the permuted upper triangle by columns and its entries' places
         in K.data (``_permuted_upper``)."""
         if self._upper is None:
-            pinv = np.empty(self.n, np.int64)
-            pinv[self.perm] = np.arange(self.n)
-            Ap, Ai, src, _ = _permuted_upper(np.asarray(self.indptr, dtype=np.int64),
-                                             np.asarray(self.indices, dtype=np.int32), pinv)
+            ip, ix = self._csr()
+            Ap, Ai, src, _ = _permuted_upper(ip, ix, self._pinv(), self._like, True)
             self._upper = (Ap, Ai, src)
         return self._upper
+
+    @property
+    def etree(self):
+        """(parent (n,) int32, Lp (n + 1,) int64): the elimination tree and the column
+        pointers of the strict lower L (``_ldl_symbolic``)."""
+        if self._etree is None:
+            Ap, Ai, _ = self.upper
+            self._etree = _ldl_symbolic(self.n, Ap, Ai)
+        return self._etree
+
+    @property
+    def parent(self):
+        return self.etree[0]
+
+    @property
+    def Lp(self):
+        return self.etree[1]
 
     def matches(self, K) -> bool:
         if K.shape[0] != self.n or K.indices.shape != self.indices.shape:
             return False
-        if K.indices is self.indices and K.indptr is self.indptr:
+        if _same_array(K.indices, self.indices) and _same_array(K.indptr, self.indptr):
             return True
         return np.array_equal(K.indptr, self.indptr) and np.array_equal(K.indices,
                                                                         self.indices)
@@ -917,7 +1000,12 @@ def _symbolic(K) -> _Symbolic:
         if sym.matches(K):
             break
     else:
-        sym = _Symbolic(K.shape[0], K.indptr.copy(), K.indices.copy())
+        if owner is not None and _same_array(K.indptr, owner.indptr) and _same_array(
+                K.indices, owner.indices):
+            # a Pattern's arrays never change: the analysis shares them (61 MiB at 100 x 100)
+            sym = _Symbolic(K.shape[0], owner.indptr, owner.indices)
+        else:
+            sym = _Symbolic(K.shape[0], K.indptr.copy(), K.indices.copy())
         _SYMBOLIC_CACHE.append(sym)
         del _SYMBOLIC_CACHE[:-4]
     if owner is not None:
@@ -952,11 +1040,11 @@ def _ldl(K, supernodal: bool | None = None):
         L = Lx
     else:
         Ap, Ai, src = sym.upper
+        parent, Lp = sym.etree
         Li = np.empty(sym.nnz_L, np.int32)  # row indices < n
         Lx = np.empty(sym.nnz_L)
-        bad = _ldl_numeric(n, Ap, Ai, src, data, sym.parent, sym.Lp, Li, Lx, D,
-                           _PIVOT_TOL * dmax)
-        L = (sym.Lp, Li, Lx)
+        bad = _ldl_numeric(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, _PIVOT_TOL * dmax)
+        L = (Lp, Li, Lx)
     if bad >= 0:
         if supernodal:
             sym.spare = Lx

@@ -89,7 +89,7 @@ def test_supervariable_order_is_a_permutation_with_node_blocks_together():
     assert np.all(np.diff(new_pos, axis=1) == 1)  # each group's rows follow one another
     sym = ls._Symbolic(K.shape[0], K.indptr.copy(), K.indices.copy())
     plain = ls._mmd_order(K.shape[0], ip, ix)
-    Ap, Ai, _, _ = ls._permuted_upper(ip, ix, plain)
+    Ap, Ai, _, _ = ls._permuted_upper(ip, ix, plain, np.empty(0, np.int32), False)
     _, Lp = ls._ldl_symbolic(K.shape[0], Ap, Ai)
     assert sym.nnz_L <= 1.1 * Lp[-1]
     # the postordered order used by the factor keeps each node's rows together, in order
