@@ -197,6 +197,17 @@ def _pattern_fill(dofs, col_map, start, inc, indptr, indices, entry, n_block_col
                     entry[e, i, j] = pos[c]
 
 
+def _used_local_dofs(edofs, row_map, col_map, local_dofs) -> np.ndarray:
+    """The local DOFs (of ``local_dofs``) that some element has in the block's rows or
+    columns: the others carry no entry (e.g. the out-of-plane DOFs of a planar model).
+    One column of edofs at a time (no (n_el, m) copy)."""
+    if edofs.shape[0] == 0:
+        return local_dofs
+    used = [bool(np.any(row_map[edofs[:, c]] >= 0) or np.any(col_map[edofs[:, c]] >= 0))
+            for c in local_dofs]
+    return local_dofs[np.array(used, dtype=bool)]
+
+
 def scatter_vector(edofs: np.ndarray, fe: np.ndarray, n_dofs: int) -> np.ndarray:
     """Assemble element vectors fe (n_el, n_loc) into a global vector (n_dofs,)."""
     out = np.zeros(n_dofs)
@@ -239,10 +250,7 @@ class Pattern:
                              f"{edofs.max()}]")
         self.shape = (int(row_map.max()) + 1 if row_map.size else 0,
                       int(col_map.max()) + 1 if col_map.size else 0)
-        if edofs.size:  # a local DOF that no element has in the block carries no entry
-            sub = edofs[:, self.local_dofs]  # (e.g. the out-of-plane DOFs of a planar model)
-            used = np.any(row_map[sub] >= 0, axis=0) | np.any(col_map[sub] >= 0, axis=0)
-            self.local_dofs = self.local_dofs[used]
+        self.local_dofs = _used_local_dofs(edofs, row_map, col_map, self.local_dofs)
         self._ke_positions: dict = {}  # see _positions_in
         dofs = np.ascontiguousarray(edofs[:, self.local_dofs])
         m = dofs.shape[1]
@@ -270,7 +278,13 @@ class Pattern:
         The cache is keyed by the shapes and a 128-bit digest of the arrays
         (:func:`_digest`, a numba loop: cheaper than a cryptographic hash, and no copy of
         the arrays is kept)."""
-        m = edofs.shape[1] if local_dofs is None else len(local_dofs)
+        edofs = np.asarray(edofs)
+        local = np.arange(edofs.shape[1]) if local_dofs is None else np.asarray(local_dofs)
+        try:  # the entry table's size: the local DOFs in the block (6 of 12 when planar)
+            m = _used_local_dofs(edofs, np.asarray(row_map), np.asarray(col_map),
+                                 local.astype(np.int64)).size
+        except (IndexError, ValueError, TypeError):  # the constructor says what is wrong
+            m = local.size
         if edofs.shape[0] * m * m * 4 > _CACHE_MAX_BYTES:  # too large to keep: no digest
             return cls(edofs, row_map, col_map, local_dofs)
         key = []

@@ -153,3 +153,32 @@ def test_assemble_from_element_matrices_over_some_local_dofs():
         pat.assemble(ke, [0, 2, 5])
     with pytest.raises(ValueError, match="all local DOFs"):
         pat.assemble(ke[:, :3, :3])  # a restricted ke needs its ke_dofs
+
+
+def test_index_arrays_are_int32_and_shared_with_the_assembled_matrix():
+    edofs, row_map, ke = _random_case(7)
+    pat = Pattern(edofs, row_map, row_map)
+    assert pat.indptr.dtype == pat.indices.dtype == np.int32
+    K = pat.assemble(ke)
+    assert K.indptr is pat.indptr  # scipy keeps int32 index arrays: no copy per assembly
+    assert np.shares_memory(K.indices, pat.indices)
+    assert K.indptr[-1] == pat.nnz
+
+
+def test_cache_bound_counts_the_local_dofs_kept(monkeypatch):
+    """A planar pattern keeps 2 of 6 local DOFs here: its (n_el, 2, 2) entry table is what
+    the cache's byte bound weighs, not (n_el, 6, 6)."""
+    edofs, row_map, ke = _random_case(8)
+    planar = row_map.copy()
+    planar[edofs[:, [1, 2, 4, 5]].ravel()] = -1
+    planar = np.unique(planar, return_inverse=True)[1] - 1
+    kept = edofs.shape[0] * 2 * 2 * 4
+    monkeypatch.setattr(assembly, "_CACHE_MAX_BYTES", 2 * kept)  # < n_el * 6 * 6 * 4
+    monkeypatch.setattr(assembly, "_CACHE", assembly.OrderedDict())
+    a = Pattern.cached(edofs, planar, planar)
+    assert a.entry.shape[1:] == (2, 2)
+    assert Pattern.cached(edofs, planar, planar) is a
+    full = Pattern.cached(edofs, row_map, row_map)  # all 6 kept: too large to keep
+    assert Pattern.cached(edofs, row_map, row_map) is not full
+    with pytest.raises(ValueError, match="edofs must be DOF numbers"):
+        Pattern.cached(edofs + row_map.size, row_map, row_map)

@@ -387,3 +387,88 @@ def test_superlu_fallback_checks_its_solves():
         assert x.shape == rhs.shape
         np.testing.assert_allclose(K @ x, rhs, atol=1e-9 * np.abs(b).max())
     assert ls.tangent_inertia(K) == int(np.count_nonzero(np.linalg.eigvalsh(K.toarray()) < 0))
+
+
+# ------------------------------------------------------------------ memory of the analysis
+def _complete_mmd(n, indptr, indices):
+    """The MMD order from a complete SuperLU factorisation (the order before the dropping
+    factorisation of ``_mmd_order``)."""
+    rows = np.repeat(np.arange(n), np.diff(indptr))
+    diag = np.diff(indptr).astype(float) + 1.0
+    vals = np.where(rows == indices, diag[rows], -1.0 / diag[rows])
+    lu = spla.splu(sp.csc_matrix((vals, indices, indptr), shape=(n, n)),
+                   permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                   options=dict(SymmetricMode=True))
+    return np.asarray(lu.perm_c)
+
+
+@pytest.mark.parametrize("case", ["blocks", "lattice", "cantilever"])
+def test_the_dropping_factorisation_gives_superlus_mmd_order(case):
+    if case == "blocks":
+        K, _ = _block_matrix(14, 3, "spd", seed=11)
+    elif case == "lattice":
+        S = rm.System(_grid_network(5), rm.UniformField([0, 0.05, 0]))
+        K = S.evaluate(S.initial_state(), 1.0)[1]
+    else:
+        K = _tangent(elements=60)[1]
+    ip, ix = K.indptr.astype(np.int64), K.indices.astype(np.int32)
+    order = ls._mmd_order(K.shape[0], ip, ix)
+    assert np.array_equal(order, _complete_mmd(K.shape[0], ip, ix))
+    # and on the supervariable graph the analysis orders
+    group = ls._supervariables(ip, ix)
+    first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+    gp, gi = ls._group_graph(ip, ix, group, first, int(group[-1]) + 1)
+    ng = gp.size - 1
+    assert ng < K.shape[0]
+    assert np.array_equal(ls._mmd_order(ng, gp, gi), _complete_mmd(ng, gp, gi))
+
+
+def test_group_graph_is_the_compressed_pattern():
+    K, _ = _block_matrix(9, 3, "spd", seed=12)
+    ip, ix = K.indptr.astype(np.int64), K.indices.astype(np.int32)
+    group = ls._supervariables(ip, ix)
+    n_groups = int(group[-1]) + 1
+    first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+    gp, gi = ls._group_graph(ip, ix, group, first, n_groups)
+    # reference: the groups of every entry's row and column, duplicates summed (scipy)
+    rows = np.repeat(np.arange(K.shape[0]), np.diff(ip))
+    G = sp.csr_matrix((np.ones(ix.size), (group[rows], group[ix])), shape=(n_groups,) * 2)
+    G.sum_duplicates()
+    G.sort_indices()
+    assert np.array_equal(gp, G.indptr) and np.array_equal(gi, G.indices)
+    # unsorted rows come out sorted
+    shuffled = ix.copy()
+    for r in range(K.shape[0]):
+        shuffled[ip[r]:ip[r + 1]] = shuffled[ip[r]:ip[r + 1]][::-1]
+    gp2, gi2 = ls._group_graph(ip, shuffled, group, first, n_groups)
+    assert np.array_equal(gp2, gp) and np.array_equal(gi2, gi)
+
+
+def test_analysis_shares_the_pattern_and_drops_what_the_supernodal_kernel_skips(monkeypatch):
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    S = rm.System(_grid_network(5), rm.UniformField([0, 0.05, 0]))
+    S.pattern._symbolic = None
+    st = S.apply(S.initial_state(), 1e-3 * np.random.default_rng(4).normal(size=S.n_dofs))
+    r, K, _, _ = S.evaluate(st, 1.0)
+    f = ls.factorize(K)
+    sym = f._sym
+    assert f.supernodal and S.pattern._symbolic is sym
+    # the pattern's own index arrays, not copies
+    assert sym.indices is S.pattern.indices and sym.indptr is S.pattern.indptr
+    assert K.indptr is S.pattern.indptr and np.shares_memory(K.indices, S.pattern.indices)
+    for name in ("perm", "col2sup", "rows", "diag_pos", "asrc", "aoff"):
+        assert getattr(sym, name).dtype == np.int32, name
+    assert sym._upper is None and sym._etree is None  # dropped once the supernodes are built
+    # ... and recomputed for the simplicial kernel: the same pivots
+    ref = ls._ldl(K, supernodal=False)
+    assert ref._sym is sym and sym.parent.dtype == np.int32 and sym.upper[2].dtype == np.int32
+    assert np.allclose(f.D, ref.D, rtol=1e-9, atol=1e-12 * np.abs(ref.D).max())
+    b = S.reduce(r)
+    x = spla.splu(K.tocsc()).solve(b)
+    assert np.allclose(f.solve(b), x, rtol=1e-7, atol=1e-10 * np.abs(x).max())
+    # an untagged copy of K is analysed on copies of its arrays
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    K2 = sp.csr_matrix((K.data.copy(), K.indices.copy(), K.indptr.copy()), shape=K.shape)
+    sym2 = ls._symbolic(K2)
+    assert sym2 is not sym and not np.shares_memory(sym2.indices, K2.indices)
+    assert np.array_equal(sym2.perm, sym.perm)
