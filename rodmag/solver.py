@@ -157,7 +157,7 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
         r, K = system.position_terms(state, lam)
     else:
         fe, ke, _ = system._element_terms(state, lam)
-        r = system._minus_loads(scatter_vector(system.edofs, fe, system.n_dofs), lam)
+        r = system._minus_loads(scatter_vector(system._fe_dofs, fe, system.n_dofs), lam)
         K = pat.assemble(ke, system._ke_dofs)
     if len(system.foundations):  # radial foundations act on the positions too
         _, r_f, blocks = system.foundations.evaluate(state.x)

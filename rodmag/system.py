@@ -18,6 +18,17 @@ node. The tangent includes that term (``moment_tangent``), which keeps Newton qu
 under 3D dead moments; it makes the tangent non-symmetric, so ``symmetric_tangent`` is
 False for such loads and the linear solves use a general LU (``rodmag.linsolve``). Without
 moment loads nothing changes: the tangent is the symmetric Hessian.
+
+Planar models. When the network, its supports and the field keep every state in a plane
+(``System.planar``: d3 = +-e_z in every element, all nodes in one plane z = const, every
+node's ``z, theta_x, theta_y`` held at zero, a uniform field with ``B_z = 0``, no
+foundations, free local DOFs ``[x_a, y_a, theta_z_a, x_b, y_b, theta_z_b]``), the solver's
+evaluations (``_evaluate``) use the exact planar kernel of ``rodmag.planar`` (6 x 6 element
+tangents) instead of the 3D one: the same residual on the free DOFs, tangent and strains to
+rounding, at a fraction of the cost. The public :meth:`System.evaluate` and
+:meth:`System.element_terms` keep the 3D kernel (the complete residual with the reactions
+at every held DOF, the full 12 x 12 element tangents); ``System(..., planar=False)``
+forces the 3D kernel everywhere.
 """
 
 from __future__ import annotations
@@ -35,6 +46,7 @@ from .element import ElementArrays, element_strains, evaluate_elements, evaluate
 from .fields import DipoleField, Field, SumField, UniformField
 from .foundation import FoundationSet
 from .network import DOF_NAMES, Network
+from .planar import PLANAR_LOCAL_DOFS, evaluate_planar
 from .so3 import _exp_so3
 
 __all__ = ["System", "RigidBodyModeError", "State"]
@@ -147,6 +159,10 @@ class System:
     foundations : sequence of rodmag.RadialFoundation, optional
         Radial elastic foundations (a vessel wall, a crimper; ``rodmag.foundation``): their
         energy, nodal forces and exact tangent are added to the network's.
+    planar : bool or None
+        None (default): use the planar element kernel when the model is planar (module
+        docstring, :attr:`planar`); False: always the 3D kernel; True: require a planar
+        model (ValueError otherwise).
 
     Attributes
     ----------
@@ -156,13 +172,15 @@ class System:
     """
 
     def __init__(self, network: Network, field: Field | None = None,
-                 magnetic_model: str = "continuum", foundations=()):
+                 magnetic_model: str = "continuum", foundations=(), planar: bool | None = None):
         if not isinstance(network, Network):
             raise TypeError(f"network must be a rodmag Network, got {network!r}")
         if field is None:
             field = UniformField([0.0, 0.0, 0.0])
         if not isinstance(field, Field):
             raise TypeError(f"field must be a rodmag field (e.g. UniformField), got {field!r}")
+        if planar not in (None, True, False):
+            raise TypeError(f"planar must be None, True or False, got {planar!r}")
         self.network = network
         self.field = field
         self.magnetic_model = magnetic_model
@@ -184,6 +202,7 @@ class System:
         motion = self.prescribed_values.copy()
         motion.reshape(-1, 6)[:, :3] += offset
         self.motion = motion
+        self._tie_offset = offset
         independent = (rep == np.arange(self.n_dofs)) & ~self.constrained
         self.free = np.flatnonzero(independent)
         index = np.full(self.n_dofs, -1, dtype=np.int64)
@@ -239,6 +258,15 @@ class System:
             self._uniform_field = (B, dB, d2B)
         else:
             self._uniform_field = None
+        why = self._not_planar()
+        if planar and why:
+            raise ValueError(f"planar=True, but the model is not planar: {why}")
+        self._planar = planar is not False and not why
+        if self._planar:
+            self._fe_planar = np.empty((conn.shape[0], 6))
+            self._edofs_planar = np.ascontiguousarray(self.edofs[:, PLANAR_LOCAL_DOFS])
+        #: global DOF numbers of the columns of the last residuals ``_element_terms`` gave
+        self._fe_dofs = self.edofs
         # the residual cannot be resolved below the rounding error of the stress resultants
         el = self.elements
         self.roundoff_force = float(
@@ -249,6 +277,57 @@ class System:
         # DOF scaling for norms: forces in N, moments divided by a length
         self.dof_scale = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / self.element_length)],
                                  self.n_nodes)
+
+    @property
+    def planar(self) -> bool:
+        """True when the solver's evaluations use the planar kernel (``rodmag.planar``).
+
+        The model is planar when every element's reference triads have d3 = +-e_z (the
+        same sign at both ends, d1 and d2 in the plane), all reference nodes lie in one plane
+        z = const, the reference strains have no out-of-plane part (``rho0_3 = 0``,
+        ``psi0_1 = psi0_2 = 0``), every node's ``z, theta_x, theta_y`` is held with zero
+        prescribed value and tie offset, the field is uniform with ``B_z = 0``, there are no
+        foundations, and the free-free pattern's local DOFs are exactly
+        ``[x_a, y_a, theta_z_a, x_b, y_b, theta_z_b]``. All checks are exact (planar
+        builders produce exact zeros). Out-of-plane carried moments and loads act on the
+        held DOFs only (reactions) and do not matter. False when built with
+        ``planar=False``.
+        """
+        return self._planar
+
+    def _not_planar(self) -> str:
+        """'' when the model is planar (:attr:`planar`), else the first reason it is not."""
+        el = self.elements
+        if el.connectivity.shape[0] == 0:
+            return "no elements"
+        if len(self.foundations):
+            return "foundations"
+        if self._uniform_field is None:
+            return "the field is not uniform"
+        B, dB, d2B = self._uniform_field
+        if B[0, 2] != 0.0 or dB.any() or d2B.any():
+            return "the field has a z component"
+        out = self.constrained.reshape(-1, 6)[:, 2:5]
+        if not out.all():
+            n = int(np.flatnonzero(~out.all(axis=1))[0])
+            return f"node {n} has a free out-of-plane DOF (z, rx or ry)"
+        if self.motion.reshape(-1, 6)[:, 2:5].any() or self._tie_offset[:, 2].any():
+            return "an out-of-plane DOF is prescribed or tied with a non-zero value"
+        if np.any(self.X0[:, 2] != self.X0[0, 2]):
+            return "the reference nodes are not in one plane z = const"
+        for D in (el.reference_triad_a, el.reference_triad_b):
+            if (D[:, 0:2, 2].any() or D[:, 2, 0:2].any()
+                    or np.any(np.abs(D[:, 2, 2]) != 1.0)):
+                return "a reference triad's d3 is not +-e_z"
+        if np.any(el.reference_triad_a[:, 2, 2] != el.reference_triad_b[:, 2, 2]):
+            return "an element's d3 changes sign between its ends"
+        if (el.reference_relative_translation[:, 2].any()
+                or el.reference_relative_rotation[:, 0:2].any()):
+            return "a reference strain has an out-of-plane part"
+        if not np.array_equal(self.pattern.local_dofs, PLANAR_LOCAL_DOFS):
+            return (f"the free local DOFs are {self.pattern.local_dofs.tolist()}, not "
+                    f"{PLANAR_LOCAL_DOFS.tolist()}")
+        return ""
 
     def _moment_tangent(self):
         moments = self.loads.reshape(-1, 6)[:, 3:]
@@ -418,9 +497,22 @@ class System:
         """
         return self._element_terms(state, lam, full=True)
 
-    def _element_terms(self, state: State, lam: float, full: bool = False):
+    def _element_terms(self, state: State, lam: float, full: bool = False,
+                       planar: bool | None = None):
         """:meth:`element_terms`; unless ``full``, the tangents (n_el, m, m) hold only the
-        local DOFs of the free-free pattern, ``_ke_dofs`` (all the solver assembles)."""
+        local DOFs of the free-free pattern, ``_ke_dofs`` (all the solver assembles), and a
+        planar model (``planar`` None: :attr:`planar`) is evaluated by the planar kernel:
+        the residuals are then (n_el, 6) on the local DOFs ``PLANAR_LOCAL_DOFS`` (their
+        global DOFs in ``_fe_dofs``, as after every call)."""
+        if not full and (self._planar if planar is None else planar and self._planar):
+            self._last_lam = float(lam)
+            self._last_x = state.x
+            evaluate_planar(self.elements, state.x, state.R, self._uniform_field[0], lam,
+                            self._fe_planar, self._ke, self._energy, self._strains,
+                            parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
+            self._last_ke = (self._ke, self._ke_dofs)
+            self._fe_dofs = self._edofs_planar
+            return self._fe_planar, self._ke, self._energy
         if full and self._ke_full is None:
             self._ke_full = np.empty((self._fe.shape[0], 12, 12))
         ke, ke_dofs = (self._ke_full, None) if full else (self._ke, self._ke_dofs)
@@ -432,6 +524,7 @@ class System:
                           parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS,
                           strains=self._strains, ke_dofs=ke_dofs)
         self._last_ke = (ke, ke_dofs)
+        self._fe_dofs = self.edofs
         return self._fe, ke, self._energy
 
     def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
@@ -469,14 +562,22 @@ class System:
         ``external_work`` and, with foundations, ``foundation``, J; force scale, N, see
         :meth:`force_scale`). The tangent includes the dead-moment term
         ``lam * moment_tangent`` (module docstring) and the foundations' exact tangent.
+        Always from the 3D element kernel: the residual is complete at the held DOFs too
+        (the reactions, ``SolveResult.reactions``), also in a planar model.
         """
-        return self._evaluate(state, lam, tangent)[:4]
+        return self._evaluate(state, lam, tangent, planar=False)[:4]
 
-    def _evaluate(self, state: State, lam: float, tangent: bool = True):
+    def _evaluate(self, state: State, lam: float, tangent: bool = True,
+                  planar: bool | None = None):
         """:meth:`evaluate`, plus a fifth value: True when every element's stretch is
-        positive (``rodmag.solver.stretches``), from the strains the element kernel gave."""
-        fe, ke, energy = self._element_terms(state, lam)
-        r = self._minus_loads(scatter_vector(self.edofs, fe, self.n_dofs), lam)
+        positive (``rodmag.solver.stretches``), from the strains the element kernel gave.
+
+        The solver's evaluation: a planar model (``planar`` None: :attr:`planar`) is
+        evaluated by the planar kernel, and the residual is then exact at the free and the
+        in-plane DOFs, but the element forces at the held out-of-plane DOFs (their
+        reactions) are not formed."""
+        fe, ke, energy = self._element_terms(state, lam, planar=planar)
+        r = self._minus_loads(scatter_vector(self._fe_dofs, fe, self.n_dofs), lam)
         K = self._with_moments(self._with_foundations(
             self.pattern.assemble(ke, self._ke_dofs), state.x), lam) if tangent else None
         work = 0.0
