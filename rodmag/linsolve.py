@@ -48,6 +48,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ._memory import release_freed_memory
+
 __all__ = ["factorize", "tangent_inertia", "lowest_eigenvalue", "negative_pivots",
            "set_backend", "backend"]
 
@@ -70,6 +72,11 @@ _RELAX = np.array([[8, 0.2], [1 << 30, 0.02]])
 #: patterns whose L has fewer nonzeros use the simplicial kernel: on S4 (nnz(L) 48 000)
 #: both take 0.7-0.8 ms, from 12 x 12 (2e5) on the supernodal one is faster
 _SUPERNODAL_MIN_NNZ = 100_000
+
+#: factors of at least this many bytes are allocated after the heap's freed pages were
+#: returned to the operating system (``rodmag._memory.release_freed_memory``: 1-3 ms; the
+#: 100 x 100 lattice's peak resident memory ~0.1 GiB lower)
+_TRIM_BYTES = 64 * 2**20
 
 _BACKENDS = ("auto", "superlu")
 _backend = os.environ.get("RODMAG_LINSOLVE", "auto").lower()
@@ -1034,6 +1041,8 @@ def _ldl(K, supernodal: bool | None = None):
         # saves the operating system's page faults and zeroing on a fresh allocation
         Lx, sym.spare = (sym.spare if _REUSE_VALUES else None), None
         if Lx is None:
+            if 8 * sym.nnz_Lx >= _TRIM_BYTES:  # the largest array of a solve: first return
+                release_freed_memory()  # the heap's freed pages (``rodmag._memory``)
             Lx = np.empty(sym.nnz_Lx)
         bad = _sn_numeric(sym.sptr, sym.rptr, sym.rows, sym.xptr, sym.col2sup, sym.aptr,
                           sym.asrc, sym.aoff, data, Lx, D, _PIVOT_TOL * dmax)
@@ -1041,6 +1050,8 @@ def _ldl(K, supernodal: bool | None = None):
     else:
         Ap, Ai, src = sym.upper
         parent, Lp = sym.etree
+        if 12 * sym.nnz_L >= _TRIM_BYTES:
+            release_freed_memory()
         Li = np.empty(sym.nnz_L, np.int32)  # row indices < n
         Lx = np.empty(sym.nnz_L)
         bad = _ldl_numeric(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, _PIVOT_TOL * dmax)

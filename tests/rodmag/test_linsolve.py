@@ -472,3 +472,19 @@ def test_analysis_shares_the_pattern_and_drops_what_the_supernodal_kernel_skips(
     sym2 = ls._symbolic(K2)
     assert sym2 is not sym and not np.shares_memory(sym2.indices, K2.indices)
     assert np.array_equal(sym2.perm, sym.perm)
+
+
+def test_large_factors_release_the_freed_heap_first(monkeypatch):
+    from rodmag import _memory
+    calls = []
+    monkeypatch.setattr(ls, "release_freed_memory", lambda: calls.append(1) or True)
+    K, _ = _block_matrix(6, 3, "spd", seed=2)
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    ref = ls._ldl(K, supernodal=True)
+    assert not calls  # a small factor: nothing to release
+    monkeypatch.setattr(ls, "_TRIM_BYTES", 0)
+    for sn in (True, False):
+        f = ls._ldl(K, supernodal=sn)
+        assert np.allclose(f.D, ref.D, rtol=1e-9, atol=1e-12 * np.abs(ref.D).max())
+    assert len(calls) == 2
+    assert _memory.release_freed_memory() is (_memory._malloc_trim() is not None)
