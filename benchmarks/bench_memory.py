@@ -107,6 +107,8 @@ def _instrument():
         "rigid-body check", system.System._check_rigid_body_modes)
     system.evaluate_elements = _phase("element kernel", system.evaluate_elements)
     system.evaluate_positions = _phase("position kernel", system.evaluate_positions)
+    if hasattr(system, "evaluate_planar"):  # the planar kernel of a planar model
+        system.evaluate_planar = _phase("element kernel", system.evaluate_planar)
     assembly.Pattern.assemble = _phase("assembly", assembly.Pattern.assemble)
     linsolve._Symbolic.__init__ = _phase("symbolic", linsolve._Symbolic.__init__)
     linsolve._fill_reducing_order = _phase("ordering", linsolve._fill_reducing_order)

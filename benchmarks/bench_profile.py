@@ -80,6 +80,8 @@ class _TimedFactor:
 def _instrument():
     solver.System.__init__ = _timed("system build", solver.System.__init__)
     system.evaluate_elements = _timed("element kernel", system.evaluate_elements)
+    if hasattr(system, "evaluate_planar"):  # the planar kernel of a planar model
+        system.evaluate_planar = _timed("element kernel", system.evaluate_planar)
     if hasattr(system, "evaluate_positions"):  # the positions-only kernel of the relaxation
         system.evaluate_positions = _timed("position kernel", system.evaluate_positions)
     assembly.Pattern.assemble = _timed("assembly", assembly.Pattern.assemble)
