@@ -7,11 +7,12 @@ builds the symbolic analysis once, then factorises the same K ``repeats`` times 
 simplicial kernel (``_ldl_numeric``) and the supernodal one (``_sn_numeric``),
 interleaved (one of each per round, so that both see the same machine load), after one
 warm-up of each. Printed: n, nnz(K), nnz(L) (strict lower, no explicit zeros), the
-supernodal values stored (explicit zeros and the unused upper parts of the diagonal
-blocks included), the supernodes, the median CPU (``time.process_time``) and wall times
-of one factorisation, their ratio, one solve, the factor's memory (values and indices
-of each kernel) and the process's peak RSS at the end of the size. The load average is
-printed first and last: the machine is shared, compare the ratios.
+supernodal values stored (the lower trapezoid of each supernode: D and the explicit
+zeros of relaxed amalgamation included), the supernodes, the median CPU
+(``time.process_time``) and wall times of one factorisation, their ratio, one solve, the
+factor's memory (values and indices of each kernel) and the process's peak RSS at the
+end of the size. The load average is printed first and last: the machine is shared,
+compare the ratios.
 
 Usage::
 

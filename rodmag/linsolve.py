@@ -176,8 +176,9 @@ def _ldl_numeric(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, pivot_tol):
 
 
 @nb.njit(cache=True)
-def _ldl_solve(Lp, Li, Lx, D, perm, b):
-    """x with K x = b from P K P^T = L D L^T (perm[k] = original index of row k)."""
+def _ldl_solve(Lp, Li, Lx, D, perm, b, out):
+    """out (n,) = x with K x = b from P K P^T = L D L^T (perm[k] = original index of row
+    k); out must not be b."""
     n = D.shape[0]
     x = np.empty(n)
     for k in range(n):
@@ -193,10 +194,35 @@ def _ldl_solve(Lp, Li, Lx, D, perm, b):
         for p in range(Lp[j], Lp[j + 1]):
             s -= Lx[p] * x[Li[p]]
         x[j] = s
-    out = np.empty(n)
     for k in range(n):
         out[perm[k]] = x[k]
-    return out
+
+
+@nb.njit(cache=True)
+def _residual(indptr, indices, data, x, b, r):
+    """r = b - K x for the CSR K (indptr, indices, data), each row's sum in the order of
+    its entries (as scipy's product). Returns (max |r|, max |x|), inf norms, each NaN if
+    its vector has a NaN."""
+    err = 0.0
+    nan_r = False
+    for i in range(indptr.shape[0] - 1):
+        s = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            s += data[p] * x[indices[p]]
+        ri = b[i] - s
+        r[i] = ri
+        if ri != ri:
+            nan_r = True
+        elif abs(ri) > err:
+            err = abs(ri)
+    xmax = 0.0
+    nan_x = False
+    for i in range(x.shape[0]):
+        if x[i] != x[i]:
+            nan_x = True
+        elif abs(x[i]) > xmax:
+            xmax = abs(x[i])
+    return (np.nan if nan_r else err), (np.nan if nan_x else xmax)
 
 
 @nb.njit(cache=True)
@@ -556,6 +582,13 @@ def _supernode_rows(sptr, nrows, Bp, Bi, parent):
     return rptr, rows, col2sup
 
 
+@nb.njit(cache=True, inline="always")
+def _col_base(k, m):
+    """Offset, in a supernode of m rows stored as its lower trapezoid (``_sn_numeric``), of
+    row 0 of column k (rows k .. m - 1 of it are stored): k m - k (k + 1) / 2."""
+    return k * (m - 1) - k * (k - 1) // 2
+
+
 @nb.njit(cache=True)
 def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup, like):
     """Where K's entries on or below the permuted diagonal go in the supernodal factor:
@@ -591,7 +624,8 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup, 
                     else:
                         hi = mid
                 asrc[q] = p
-                aoff[q] = (c - sptr[s]) * m + (lo - rptr[s])
+                k = c - sptr[s]
+                aoff[q] = _col_base(k, m) + (lo - rptr[s])
                 q += 1
     return aptr, asrc, aoff
 
@@ -607,16 +641,17 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
     """Left-looking supernodal LDL^T (no pivoting) of the matrix whose entries data go into
     the supernodes' blocks by (aptr, asrc, aoff) (``_supernode_assembly``).
 
-    Supernode s (columns sptr[s] .. sptr[s + 1] - 1, w of them) stores its m rows
-    rows[rptr[s]:rptr[s + 1]] (its columns first) by w columns, column by column, in
-    Lx[xptr[s]:xptr[s + 1]]: L below the diagonal (unit diagonal; the upper part of the
-    diagonal block is unused). Each supernode first gathers the updates of the
-    supernodes below it whose rows meet its columns (dense block products by loops:
-    BLAS (np.dot) is faster per product, 19 against 6 Gflop/s on one thread here, but
-    OpenBLAS's threads spin between calls, and on 2 shared cores that doubled the CPU
-    time of a 100 x 100 factorisation, 1.54 against 0.45 s), then factorises its own
-    columns densely. D (n,) gets the pivots. Returns -1, or the column whose pivot |D|
-    fell below pivot_tol (the factor is then unusable).
+    Supernode s (columns sptr[s] .. sptr[s + 1] - 1, w of them; m rows
+    rows[rptr[s]:rptr[s + 1]], its columns first) stores its lower trapezoid column by
+    column in Lx[xptr[s]:xptr[s + 1]]: column k holds rows k .. m - 1 (the pivot, then L
+    below the diagonal; unit diagonal), row i of column k at xptr[s] + _col_base(k, m) +
+    i (the upper part of the diagonal block is not stored). Each supernode first gathers
+    the updates of the supernodes below it whose rows meet its columns (dense block
+    products by loops: BLAS (np.dot) is faster per product, 19 against 6 Gflop/s on one
+    thread here, but OpenBLAS's threads spin between calls, and on 2 shared cores that
+    doubled the CPU time of a 100 x 100 factorisation, 1.54 against 0.45 s), then
+    factorises its own columns densely. D (n,) gets the pivots. Returns -1, or the column
+    whose pivot |D| fell below pivot_tol (the factor is then unusable).
     """
     ns = sptr.shape[0] - 1
     n = sptr[ns]
@@ -641,7 +676,7 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
         rs = rows[r0:r0 + m]
         for i in range(m):
             relmap[rs[i]] = i
-        block = Lx[x0:x0 + m * w]
+        block = Lx[x0:xptr[s + 1]]
         block[:] = 0.0
         for q in range(aptr[s], aptr[s + 1]):
             block[aoff[q]] += data[asrc[q]]
@@ -665,7 +700,8 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
             W = Wbuf[:wd * n1].reshape(wd, n1)  # D L^T of d's rows in s's columns
             for k in range(wd):
                 dk = D[fd + k]
-                col = Lx[xd + k * md + p1:xd + k * md + p2]
+                cd = xd + _col_base(k, md)
+                col = Lx[cd + p1:cd + p2]
                 Wk = W[k]
                 for j in range(n1):
                     Wk[j] = col[j] * dk
@@ -676,10 +712,11 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
                 t[:] = 0.0
                 for k in range(wd):
                     a = W[k, j]
-                    col = Lx[xd + k * md + p1 + j:xd + (k + 1) * md]
+                    cd = xd + _col_base(k, md)
+                    col = Lx[cd + p1 + j:cd + md]
                     for i in range(t.shape[0]):
                         t[i] += col[i] * a
-                cb = x0 + (rd1[j] - f) * m
+                cb = x0 + _col_base(rd1[j] - f, m)  # rows from rd1[j] - f on are s's
                 target = Lx[cb:cb + m]
                 rj = ridx[j:n2]
                 for i in range(t.shape[0]):
@@ -692,7 +729,8 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
             d = dn
         # dense LDL^T of the supernode's m x w panel, right-looking by columns
         for k in range(w):
-            colk = Lx[x0 + k * m:x0 + (k + 1) * m]
+            ck0 = x0 + _col_base(k, m)
+            colk = Lx[ck0:ck0 + m]  # rows k .. m - 1 of column k are its own
             dk = colk[k]
             if not abs(dk) > pivot_tol:
                 return f + k
@@ -700,7 +738,8 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
             inv = 1.0 / dk
             for j in range(k + 1, w):
                 a = colk[j] * inv
-                cj = Lx[x0 + j * m + j:x0 + (j + 1) * m]
+                cj0 = x0 + _col_base(j, m)
+                cj = Lx[cj0 + j:cj0 + m]
                 ck = colk[j:]
                 for i in range(cj.shape[0]):
                     cj[i] -= a * ck[i]
@@ -716,9 +755,9 @@ def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, 
 
 
 @nb.njit(cache=True)
-def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b):
-    """x (n,) with K x = b from the supernodal P K P^T = L D L^T (``_sn_numeric``;
-    perm[k] = original index of row k)."""
+def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b, out):
+    """out (n,) = x with K x = b from the supernodal P K P^T = L D L^T (``_sn_numeric``;
+    perm[k] = original index of row k); out must not be b."""
     ns = sptr.shape[0] - 1
     n = b.shape[0]
     x = np.empty(n)
@@ -730,7 +769,8 @@ def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b):
         m = rptr[s + 1] - r0
         for k in range(sptr[s + 1] - f):
             xk = x[f + k]
-            col = Lx[xptr[s] + k * m + k + 1:xptr[s] + (k + 1) * m]
+            c0 = xptr[s] + _col_base(k, m)
+            col = Lx[c0 + k + 1:c0 + m]
             rk = rows[r0 + k + 1:r0 + m]
             for i in range(col.shape[0]):
                 x[rk[i]] -= col[i] * xk
@@ -741,16 +781,15 @@ def _sn_solve(sptr, rptr, rows, xptr, Lx, D, perm, b):
         r0 = rptr[s]
         m = rptr[s + 1] - r0
         for k in range(sptr[s + 1] - f - 1, -1, -1):
-            col = Lx[xptr[s] + k * m + k + 1:xptr[s] + (k + 1) * m]
+            c0 = xptr[s] + _col_base(k, m)
+            col = Lx[c0 + k + 1:c0 + m]
             rk = rows[r0 + k + 1:r0 + m]
             acc = 0.0
             for i in range(col.shape[0]):
                 acc += col[i] * x[rk[i]]
             x[f + k] -= acc
-    out = np.empty(n)
     for i in range(n):
         out[perm[i]] = x[i]
-    return out
 
 
 @nb.njit(cache=True)
@@ -864,9 +903,11 @@ class _Symbolic:
         if self.supernodal:  # not needed by the supernodal kernel: recomputed if asked
             self._upper = self._etree = None
         self.xptr = np.zeros(nrows.size + 1, np.int64)
-        np.cumsum(nrows * np.diff(sptr), out=self.xptr[1:])
-        if int((nrows * np.diff(sptr)).max()) >= 2**31:
-            raise ValueError(f"a supernode of {int((nrows * np.diff(sptr)).max())} values: "
+        width = np.diff(sptr)
+        size = nrows * width - width * (width - 1) // 2  # the lower trapezoids
+        np.cumsum(size, out=self.xptr[1:])
+        if int(size.max()) >= 2**31:
+            raise ValueError(f"a supernode of {int(size.max())} values: "
                              "more than the int32 offsets of the factor's blocks allow")
         ip, ix = self._csr()
         self.aptr, self.asrc, self.aoff = _supernode_assembly(
@@ -945,51 +986,57 @@ class LDLFactor:
             self._fallback = _splu(self.K, True)
         return self._fallback
 
-    def _apply(self, B):
-        """L^-T D^-1 L^-1 applied to B (n, k), C-contiguous float."""
+    def _apply1(self, b, out):
+        """out (n,) = L^-T D^-1 L^-1 b for b (n,) contiguous float (out is not b)."""
         sym = self._sym
         if self.supernodal:
-            def one(b):
-                return _sn_solve(sym.sptr, sym.rptr, sym.rows, sym.xptr, self._L, self.D,
-                                 sym.perm, b)
+            _sn_solve(sym.sptr, sym.rptr, sym.rows, sym.xptr, self._L, self.D, sym.perm, b,
+                      out)
         else:
-            def one(b):
-                Lp, Li, Lx = self._L
-                return _ldl_solve(Lp, Li, Lx, self.D, sym.perm, b)
+            Lp, Li, Lx = self._L
+            _ldl_solve(Lp, Li, Lx, self.D, sym.perm, b, out)
+        return out
+
+    def _apply(self, B):
+        """L^-T D^-1 L^-1 applied to B (n, k), C-contiguous float."""
         X = np.empty(B.shape)
+        out = np.empty(B.shape[0])
         for j in range(B.shape[1]):
-            X[:, j] = one(np.ascontiguousarray(B[:, j]))
+            X[:, j] = self._apply1(np.ascontiguousarray(B[:, j]), out)
         return X
 
+    def _backward_ok(self, x, b, r):
+        """r = b - K x; True when |r| <= _BACKWARD_TOL (|K| |x| + |b|) (inf norms), False
+        when not, None when r is not finite."""
+        K = self.K
+        err, xmax = _residual(K.indptr, K.indices, K.data, x, b, r)
+        if not np.isfinite(err):
+            return None
+        bn = float(np.abs(b).max()) if b.size else 0.0
+        return bool(err <= _BACKWARD_TOL * (self._Knorm * xmax + bn))
+
     def solve(self, b):
+        """x (n,) or (n, k) with K x = b. Each column's backward error is checked; one
+        refinement step if it is too large, then SuperLU (``_BACKWARD_TOL``)."""
         b = np.ascontiguousarray(b, dtype=float)
         B = b.reshape(b.shape[0], -1)
-        X = self._apply(B)
-        # backward error of each column, one refinement step, then SuperLU
-        bn = np.abs(B).max(axis=0) if B.size else np.zeros(B.shape[1])
-        todo = np.arange(B.shape[1])
-        for it in range(2):
-            if todo.size == 0:
-                break
-            R = B[:, todo] - self.K @ X[:, todo]
-            err = np.abs(R).max(axis=0)
-            scale = self._Knorm * np.abs(X[:, todo]).max(axis=0) + bn[todo]
-            finite = np.isfinite(err)
-            bad = ~finite | (err > _BACKWARD_TOL * scale)
-            if not bad.any():
-                break
-            if it == 0:
-                hand = todo[~finite]
-                again = bad & finite
-                X[:, todo[again]] += self._apply(np.ascontiguousarray(R[:, again]))
-                todo = todo[again]
-            else:
-                hand = todo[bad]
-            if hand.size:
-                X[:, hand] = np.asarray(self._superlu().solve(
-                    np.ascontiguousarray(B[:, hand]))).reshape(B.shape[0], -1)
-            if it == 1:
-                break
+        n, k = B.shape
+        X = np.empty(B.shape)
+        x = X[:, 0] if k == 1 else np.empty(n)  # X's own memory when one column
+        r = np.empty(n)
+        dx = None
+        for j in range(k):
+            bj = np.ascontiguousarray(B[:, j])  # no copy for one column
+            self._apply1(bj, x)
+            ok = self._backward_ok(x, bj, r)
+            if ok is False:  # one refinement step
+                dx = self._apply1(r, np.empty(n) if dx is None else dx)
+                x += dx
+                ok = self._backward_ok(x, bj, r)
+            if not ok:
+                x[:] = np.asarray(self._superlu().solve(bj)).reshape(n)
+            if k > 1:
+                X[:, j] = x
         return X.reshape(b.shape)
 
 

@@ -228,10 +228,10 @@ def test_supernodes_cover_the_columns_of_L_with_their_structures(monkeypatch):
         assert np.all(sym.col2sup[f:last] == s)
         for j in range(f, last):  # L's column j: the rows of its supernode below j
             assert np.array_equal(np.sort(Li[Lp[j]:Lp[j + 1]]), r[r > j])
-    # no amalgamation: the lower trapezoids hold exactly L's nonzeros (and D)
+    # no amalgamation: the stored lower trapezoids hold exactly L's nonzeros (and D)
     w, m = np.diff(sptr), np.diff(rptr)
-    assert int((w * m - w * (w - 1) // 2).sum()) == sym.nnz_L + sym.n
-    assert sym.nnz_Lx == int((w * m).sum())
+    assert int((w * m - w * (w - 1) // 2).sum()) == sym.nnz_L + sym.n == sym.nnz_Lx
+    assert np.array_equal(np.diff(sym.xptr), w * m - w * (w - 1) // 2)
 
 
 def test_relaxed_amalgamation_stores_explicit_zeros_and_gives_the_same_factor(monkeypatch):
@@ -488,3 +488,40 @@ def test_large_factors_release_the_freed_heap_first(monkeypatch):
         assert np.allclose(f.D, ref.D, rtol=1e-9, atol=1e-12 * np.abs(ref.D).max())
     assert len(calls) == 2
     assert _memory.release_freed_memory() is (_memory._malloc_trim() is not None)
+
+
+def test_residual_kernel_matches_scipy():
+    K, _ = _block_matrix(5, 3, "shifted", seed=3)
+    rng = np.random.default_rng(5)
+    x, b = rng.normal(size=(2, K.shape[0]))
+    r = np.empty_like(x)
+    err, xmax = ls._residual(K.indptr, K.indices, K.data, x, b, r)
+    assert np.array_equal(r, b - K @ x)  # the same sums in the same order: bit for bit
+    assert err == np.abs(b - K @ x).max() and xmax == np.abs(x).max()
+    x[3] = np.nan
+    err, xmax = ls._residual(K.indptr, K.indices, K.data, x, b, r)
+    assert np.isnan(err) and np.isnan(xmax)
+
+
+@pytest.mark.parametrize("columns", [1, 3])
+def test_checked_solves_refine_then_hand_over(monkeypatch, columns):
+    """A factor made slightly wrong is refined (no SuperLU), a badly wrong one and a
+    non-finite one hand the solve to SuperLU; the solutions are right either way."""
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
+    K, _ = _block_matrix(6, 3, "spd", seed=4)
+    rng = np.random.default_rng(6)
+    B = rng.normal(size=(K.shape[0], columns)).squeeze()
+    exact = spla.splu(K.tocsc()).solve(B)
+    for damage, refined_only in ((1e-9, True), (0.5, False), (np.nan, False)):
+        f = ls.factorize(K)
+        x_ok = f.solve(B)
+        np.testing.assert_allclose(x_ok, exact, rtol=1e-8, atol=1e-12 * np.abs(exact).max())
+        f.D *= 1.0 + damage  # the pivots off by this factor
+        if damage == 1e-9:  # the unrefined solve is not good enough: refinement is needed
+            B2 = B.reshape(K.shape[0], -1)
+            R = B2 - K @ f._apply(B2)
+            assert np.abs(R).max() > ls._BACKWARD_TOL * abs(K).max() * np.abs(exact).max()
+        x = f.solve(B)
+        assert (f._fallback is None) == refined_only
+        assert x.shape == B.shape
+        np.testing.assert_allclose(K @ x, B, atol=1e-9 * np.abs(B).max())
