@@ -128,6 +128,18 @@ def test_planar_kernel_is_the_3d_kernel_restricted_to_the_plane(model, lam, seed
         assert np.abs(f3[:, [3, 4, 9, 10]]).max() > 1e-3
 
 
+def test_parallel_driver_equals_the_serial_kernel():
+    el, x, R = random_planar_case(4, "rotation", n_random=600)  # more than one chunk
+    B = np.array([0.2, 0.6, 0.0])
+    serial = _planar(el, x, R, B, 0.7)
+    n = el.connectivity.shape[0]
+    par = (np.empty((n, 6)), np.empty((n, 6, 6)), np.empty((n, 2)), np.empty((n, 6)))
+    evaluate_planar(el, x, R, B, 0.7, *par, parallel=True)
+    for a, b in zip(par, serial, strict=True):
+        np.testing.assert_array_equal(a, b)
+    _close(par[1], _full(el, x, R, B, 0.7)[1][:, P][:, :, P], 1e-12)
+
+
 def _dofs_to_state(x, R, dq):
     """State after the planar increment dq (n_nodes, 3) = (dx, dy, dtheta) per node."""
     x2 = x.copy()
