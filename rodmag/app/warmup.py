@@ -8,6 +8,15 @@ compilation, and, when :func:`kernel_cache_state` finds the cache cold, first pr
 ``compiling kernels (first run only)`` to stderr. After warming it reports the time spent,
 apart from the solve times, whenever it was noticeable.
 
+Two cores compile at once. numba compiles one function at a time, on one core, and the 3D
+element kernel alone is about half of the work. On a cold cache with more than one core,
+:func:`warm_up` therefore first compiles in two worker processes side by side
+(``python -m rodmag.app.warmup PART``, :data:`PARTS`): one the 3D element kernel, the other
+everything a planar solve needs. Each writes its kernels into the shared numba cache; the
+tiny solves then run in this process and load them. A worker that fails or exceeds
+:data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself, as with
+one core.
+
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
 beside the source in ``__pycache__`` or under ``NUMBA_CACHE_DIR``). The cache is *cold* when
@@ -18,13 +27,14 @@ recompile it). Kernels a plain solve never uses have no index and are not counte
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["ENGINE_MODULES", "CacheState", "kernel_cache_state", "warm_up",
-           "NOTICE_SECONDS"]
+           "NOTICE_SECONDS", "PARTS", "PART_TIMEOUT"]
 
 #: The engine modules always inspected; every other loaded ``rodmag.*`` engine module
 #: (not ``rodmag.app``) is inspected too, so a new kernel module is never missed.
@@ -105,14 +115,81 @@ def kernel_cache_state() -> CacheState:
     return CacheState(kernels, indexed, stale, folder)
 
 
-def _tiny_solve() -> None:
-    """A 4-element magnetic cantilever in 3D and a planar one: the kernels of a solve."""
+def _tiny_cantilever(planar: bool):
+    """A 4-element magnetic cantilever along x in the field (0, 0.01, 0) T; ``planar`` fixes
+    every node's out-of-plane DOFs (z, rx, ry), as a planar lattice does."""
     import rodmag as rm
 
     mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
     sec = rm.Section(area=1e-6, I2=1e-13, I3=1e-13, J=2e-13)
     c = rm.cantilever(1e-2, sec, mat, elements=4, magnetization=[1e5, 0, 0])
-    rm.solve(c.network, rm.UniformField([0.0, 0.01, 0.0]))
+    if planar:
+        c.network.fix(list(range(c.network.n_nodes)), "z", "rx", "ry")
+    return c.network, rm.UniformField([0.0, 0.01, 0.0])
+
+
+def _tiny_solve() -> None:
+    """A 4-element magnetic cantilever in 3D and a planar one: the kernels of a solve."""
+    import rodmag as rm
+
+    for planar in (False, True):
+        rm.solve(*_tiny_cantilever(planar))
+
+
+def _compile_elements() -> None:
+    """The 3D element kernel, with the argument types a solve passes it."""
+    import rodmag as rm
+
+    system = rm.System(*_tiny_cantilever(False))
+    system._element_terms(system.initial_state(), 1.0)
+
+
+def _compile_planar() -> None:
+    """Everything a planar solve needs (assembly, factorisation, the relaxation, ...)."""
+    import rodmag as rm
+
+    rm.solve(*_tiny_cantilever(True))
+
+
+#: The parts compiled side by side on a cold cache, each in its own worker process.
+PARTS = {"elements": _compile_elements, "planar": _compile_planar}
+#: Seconds a compile worker may take before it is stopped (this process then compiles).
+PART_TIMEOUT = 600.0
+
+
+def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> bool:
+    """Run each of ``parts`` in a worker process at once; True when all of them succeeded.
+
+    The workers find this package the way this process did (its parent folder first on
+    PYTHONPATH) and share its numba cache (the environment is passed on unchanged)."""
+    import rodmag
+
+    env = dict(os.environ)
+    root = str(Path(rodmag.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join([root] + ([env["PYTHONPATH"]]
+                                                  if env.get("PYTHONPATH") else []))
+    procs = []
+    try:
+        for part in parts:
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "rodmag.app.warmup", part], env=env,
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL))
+        deadline = time.monotonic() + timeout
+        ok = True
+        for proc in procs:
+            try:
+                ok &= proc.wait(timeout=max(0.0, deadline - time.monotonic())) == 0
+            except subprocess.TimeoutExpired:
+                ok = False
+        return ok
+    except OSError:  # no process could be started: compile here
+        return False
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
 
 
 def warm_up(stream=None, *, quiet: bool = False) -> float:
@@ -130,6 +207,8 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     if state.cold:
         say("compiling kernels (first run only) ...")
     t0 = time.perf_counter()
+    if state.cold and (os.cpu_count() or 1) > 1:
+        _compile_side_by_side()  # what a worker missed is compiled by the tiny solve
     _tiny_solve()
     spent = time.perf_counter() - t0
     if state.cold:
@@ -144,3 +223,9 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     elif spent > NOTICE_SECONDS:
         say(f"kernels loaded in {spent:.1f} s (not included in the solve times)")
     return spent
+
+
+if __name__ == "__main__":  # a compile worker of _compile_side_by_side: one part of PARTS
+    if len(sys.argv) != 2 or sys.argv[1] not in PARTS:
+        sys.exit(f"usage: python -m rodmag.app.warmup {{{','.join(PARTS)}}}")
+    PARTS[sys.argv[1]]()

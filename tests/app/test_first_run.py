@@ -43,15 +43,43 @@ def test_notice_comes_before_compiling(monkeypatch):
     seen = []
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
-    monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append(stream.getvalue()))
+    monkeypatch.setattr(warmup.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(warmup, "_compile_side_by_side",
+                        lambda: seen.append(("workers", stream.getvalue())))
+    monkeypatch.setattr(warmup, "_tiny_solve",
+                        lambda: seen.append(("here", stream.getvalue())))
     warmup.warm_up(stream)
-    assert seen == ["compiling kernels (first run only) ...\n"]
+    notice = "compiling kernels (first run only) ...\n"
+    assert seen == [("workers", notice), ("here", notice)]
     assert "not included in the solve times" in stream.getvalue()
+
+
+def test_one_core_compiles_in_this_process(monkeypatch):
+    seen = []
+    states = iter([COLD, WARM])
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    monkeypatch.setattr(warmup.os, "cpu_count", lambda: 1)
+    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: seen.append("workers"))
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append("here"))
+    warmup.warm_up(io.StringIO())
+    assert seen == ["here"]
+
+
+def test_failed_or_slow_workers_report_false():
+    """A worker that exits with an error, or outlives the timeout (it is stopped), makes the
+    side-by-side compile report failure (warm_up then compiles in its own process)."""
+    import time
+
+    assert warmup._compile_side_by_side(("no-such-part",)) is False
+    t0 = time.perf_counter()
+    assert warmup._compile_side_by_side(("elements",), timeout=0.05) is False
+    assert time.perf_counter() - t0 < 30.0  # stopped, not waited for
 
 
 def test_unwritable_cache_is_said(monkeypatch):
     stream = io.StringIO()
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: COLD)
+    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: True)
     monkeypatch.setattr(warmup, "_tiny_solve", lambda: None)
     warmup.warm_up(stream)
     assert "every run compiles" in stream.getvalue()
@@ -69,6 +97,7 @@ def test_warm_cache_is_silent(monkeypatch):
 def test_cli_prints_the_notice_on_stderr(tmp_path, capsys, monkeypatch):
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: True)
     assert cli.main(["cantilever", "--elements", "4", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr()
     assert "compiling kernels (first run only)" in out.err
@@ -125,11 +154,23 @@ def test_validate_passes_a_progress_callback_when_offered(tmp_path, monkeypatch)
 def test_real_first_run_compiles_once(tmp_path):
     """A fresh numba cache: the notice, then the compile; the second run is silent."""
     code = "from rodmag.app.warmup import warm_up; warm_up()"
+    # the first run counts what this process itself compiles: with two cores the workers
+    # compile everything and the tiny solves here only load it (the split is complete)
+    first_code = (
+        "from numba.core import event\n"
+        "n = []\n"
+        "class Count(event.Listener):\n"
+        "    def on_start(self, ev): pass\n"
+        "    def on_end(self, ev): n.append(ev.data['dispatcher'].py_func.__qualname__)\n"
+        "event.register('numba:compile', Count())\n"
+        + code + "\nprint(len(n), n[:5])")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=600, check=True)
+    first = subprocess.run([sys.executable, "-c", first_code], env=env, capture_output=True,
+                           text=True, timeout=900, check=True)
     assert first.stderr.startswith("compiling kernels (first run only)")
     assert "kernels compiled in" in first.stderr
+    if (os.cpu_count() or 1) > 1:
+        assert first.stdout.startswith("0 []"), first.stdout
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=600, check=True)
     assert "compiling" not in second.stderr
