@@ -45,9 +45,10 @@ skew(e_z)) R``) is additive in the angles, so the tangent is the ordinary Hessia
 
 mapped to ``[x_a, theta_a, x_b, theta_b]`` by ``dw = dx_b - dx_a``. The residuals, tangents
 and energies equal the 3D kernel's restricted to the in-plane DOFs to rounding; the strains
-(``[Gamma (3), kappa (3)]``, out-of-plane entries 0) come from the 3D kernel's own
-``_relative_motion`` and are bit for bit the same, so the solver's force scale and stretch
-check do not change.
+(``[Gamma (3), kappa (3)]``, out-of-plane entries 0) are formed by the same floating-point
+sums as in the 3D kernel's ``_relative_motion`` (the out-of-plane terms it adds are exact
+zeros in a planar state) and the same ``_log_so3_t``, so they agree bit for bit and the
+solver's force scale and stretch check do not change.
 """
 
 from __future__ import annotations
