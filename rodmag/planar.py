@@ -59,11 +59,45 @@ import numpy as np
 from .element import _CHUNK, ElementArrays
 from .so3 import _jl_coefficients, _jlinv_coefficients, _log_so3_t
 
-__all__ = ["PLANAR_LOCAL_DOFS", "evaluate_planar"]
+__all__ = ["PLANAR_LOCAL_DOFS", "PLANAR_POSITION_DOFS", "evaluate_planar",
+           "evaluate_planar_positions"]
 
 #: The 3D element's local DOFs [x_a, y_a, theta_z_a, x_b, y_b, theta_z_b] that the planar
 #: kernel's residual columns and tangent rows / columns stand for, in this order.
 PLANAR_LOCAL_DOFS = np.array([0, 1, 5, 6, 7, 11], dtype=np.int64)
+#: The 3D element's local position DOFs [x_a, y_a, x_b, y_b] of the planar position kernel.
+PLANAR_POSITION_DOFS = np.array([0, 1, 6, 7], dtype=np.int64)
+
+
+@nb.njit(cache=True)
+def _planar_motion(e, conn, x, R, Da, Db):
+    """Element e of a planar state: (q00, q01, q10, q11) the in-plane block Q_a of
+    La = R_a D_a (columns d1, d2), sg (d3 = sg e_z), psi = log(La^T Lb) = (0, 0, phi) (E1),
+    w = x_b - x_a (wx, wy) and y = Q_a^T w (y0, y1), as one tuple."""
+    ia = conn[e, 0]
+    ib = conn[e, 1]
+    # the in-plane blocks of La = R_a D_a and Lb = R_b D_b (columns d1, d2) and La^T Lb; in
+    # a planar state the out-of-plane entries of R, D are exact zeros, so these sums are
+    # the 3D kernel's (``_relative_motion``) term for term: the strains agree bit for bit
+    q00 = R[ia, 0, 0] * Da[e, 0, 0] + R[ia, 0, 1] * Da[e, 1, 0]
+    q01 = R[ia, 0, 0] * Da[e, 0, 1] + R[ia, 0, 1] * Da[e, 1, 1]
+    q10 = R[ia, 1, 0] * Da[e, 0, 0] + R[ia, 1, 1] * Da[e, 1, 0]
+    q11 = R[ia, 1, 0] * Da[e, 0, 1] + R[ia, 1, 1] * Da[e, 1, 1]
+    p00 = R[ib, 0, 0] * Db[e, 0, 0] + R[ib, 0, 1] * Db[e, 1, 0]
+    p01 = R[ib, 0, 0] * Db[e, 0, 1] + R[ib, 0, 1] * Db[e, 1, 1]
+    p10 = R[ib, 1, 0] * Db[e, 0, 0] + R[ib, 1, 1] * Db[e, 1, 0]
+    p11 = R[ib, 1, 0] * Db[e, 0, 1] + R[ib, 1, 1] * Db[e, 1, 1]
+    a22 = R[ia, 2, 2] * Da[e, 2, 2]  # = sg, d3 = sg e_z
+    sg = 1.0 if a22 > 0.0 else -1.0
+    # (E1): psi = log(La^T Lb) = (0, 0, phi), by the 3D kernel's logarithm
+    psi = _log_so3_t((q00 * p00 + q10 * p10, q00 * p01 + q10 * p11, 0.0,
+                      q01 * p00 + q11 * p10, q01 * p01 + q11 * p11, 0.0,
+                      0.0, 0.0, a22 * (R[ib, 2, 2] * Db[e, 2, 2])))
+    wx = x[ib, 0] - x[ia, 0]
+    wy = x[ib, 1] - x[ia, 1]
+    y0 = q00 * wx + q10 * wy  # y = Q_a^T w
+    y1 = q01 * wx + q11 * wy
+    return q00, q01, q10, q11, sg, psi, wx, wy, y0, y1
 
 
 @nb.njit(cache=True)
@@ -73,31 +107,9 @@ def _planar_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, a
     (6, 6), energy[e] = (elastic, magnetic), strains[e] (6,) = [Gamma, kappa]. Scalar code,
     no allocation; (Bx, By) T the uniform in-plane field, lam the load factor."""
     for e in range(start, stop):
-        ia = conn[e, 0]
-        ib = conn[e, 1]
         l0 = L0[e]
-        # the in-plane blocks of La = R_a D_a and Lb = R_b D_b (columns d1, d2) and La^T Lb; in
-        # a planar state the out-of-plane entries of R, D are exact zeros, so these sums are
-        # the 3D kernel's (``_relative_motion``) term for term: the strains agree bit for bit
-        q00 = R[ia, 0, 0] * Da[e, 0, 0] + R[ia, 0, 1] * Da[e, 1, 0]
-        q01 = R[ia, 0, 0] * Da[e, 0, 1] + R[ia, 0, 1] * Da[e, 1, 1]
-        q10 = R[ia, 1, 0] * Da[e, 0, 0] + R[ia, 1, 1] * Da[e, 1, 0]
-        q11 = R[ia, 1, 0] * Da[e, 0, 1] + R[ia, 1, 1] * Da[e, 1, 1]
-        p00 = R[ib, 0, 0] * Db[e, 0, 0] + R[ib, 0, 1] * Db[e, 1, 0]
-        p01 = R[ib, 0, 0] * Db[e, 0, 1] + R[ib, 0, 1] * Db[e, 1, 1]
-        p10 = R[ib, 1, 0] * Db[e, 0, 0] + R[ib, 1, 1] * Db[e, 1, 0]
-        p11 = R[ib, 1, 0] * Db[e, 0, 1] + R[ib, 1, 1] * Db[e, 1, 1]
-        a22 = R[ia, 2, 2] * Da[e, 2, 2]  # = sg, d3 = sg e_z
-        sg = 1.0 if a22 > 0.0 else -1.0
-        # (E1): psi = log(La^T Lb) = (0, 0, phi), by the 3D kernel's logarithm
-        psi = _log_so3_t((q00 * p00 + q10 * p10, q00 * p01 + q10 * p11, 0.0,
-                          q01 * p00 + q11 * p10, q01 * p01 + q11 * p11, 0.0,
-                          0.0, 0.0, a22 * (R[ib, 2, 2] * Db[e, 2, 2])))
+        q00, q01, q10, q11, sg, psi, wx, wy, y0, y1 = _planar_motion(e, conn, x, R, Da, Db)
         phi = psi[2]
-        wx = x[ib, 0] - x[ia, 0]
-        wy = x[ib, 1] - x[ia, 1]
-        y0 = q00 * wx + q10 * wy  # y = Q_a^T w
-        y1 = q01 * wx + q11 * wy
         sq = phi * phi
         _, _, _, bi, dbi, d2bi = _jlinv_coefficients(sq)
         c = 1.0 - bi * sq  # J_l^-1 = [[c, h], [-h, c]] on the plane
@@ -257,6 +269,110 @@ def _planar_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_momen
     for ch in nb.prange(n_chunks):
         _planar_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db, L0, rho0,
                       psi0, CN, CM, mc, axial_moment, Bx, By, lam, fe, ke, energy, strains)
+
+
+@nb.njit(cache=True)
+def _planar_position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment, Bx, By,
+                           lam, fp, kp):
+    """Position residuals and Hessians of elements start..stop-1 of a planar state at fixed
+    rotations (the planar form of ``rodmag.element._position_range``).
+
+    With the angles fixed, rho = J_l(phi)^-1 Q_a^T w (E2) is linear in w = x_b - x_a: the
+    force on x_b is ``g = Q_a A^T n`` (A = J_l^-1 on the plane, n = C_N (rho - rho0) / L0),
+    plus ``-lam A M_1 B`` from (E5), on x_a its opposite; the Hessian is
+    ``[[S, -S], [-S, S]]`` with ``S = Q_a A^T diag(C_N / L0) A Q_a^T``. fp (n_el, 4) =
+    [f_a, f_b], kp (n_el, 4, 4) in the DOF order [x_a, y_a, x_b, y_b]; (Bx, By) T uniform.
+    """
+    for e in range(start, stop):
+        q00, q01, q10, q11, _, psi, wx, wy, y0, y1 = _planar_motion(e, conn, x, R, Da, Db)
+        phi = psi[2]
+        sq = phi * phi
+        bi = _jlinv_coefficients(sq)[3]
+        c = 1.0 - bi * sq  # J_l^-1 = [[c, h], [-h, c]] on the plane
+        h = 0.5 * phi
+        l0 = L0[e]
+        d0 = CN[e, 0] / l0
+        d1 = CN[e, 1] / l0
+        n0 = CN[e, 0] * (c * y0 + h * y1 - rho0[e, 0]) / l0
+        n1 = CN[e, 1] * (-h * y0 + c * y1 - rho0[e, 1]) / l0
+        fy0 = c * n0 - h * n1  # A^T n
+        fy1 = h * n0 + c * n1
+        ca = -lam * axial_moment[e]
+        g0 = q00 * fy0 + q01 * fy1 + ca * Bx
+        g1 = q10 * fy0 + q11 * fy1 + ca * By
+        fp[e, 0] = -g0
+        fp[e, 1] = -g1
+        fp[e, 2] = g0
+        fp[e, 3] = g1
+        k00 = d0 * c * c + d1 * h * h  # A^T D A
+        k01 = c * h * (d0 - d1)
+        k11 = d0 * h * h + d1 * c * c
+        t00 = q00 * k00 + q01 * k01
+        t01 = q00 * k01 + q01 * k11
+        t10 = q10 * k00 + q11 * k01
+        t11 = q10 * k01 + q11 * k11
+        w00 = t00 * q00 + t01 * q01
+        w01 = t00 * q10 + t01 * q11
+        w11 = t10 * q10 + t11 * q11
+        for i in range(2):
+            for j in range(2):
+                w = w00 if i + j == 0 else w11 if i + j == 2 else w01
+                kp[e, i, j] = w
+                kp[e, 2 + i, 2 + j] = w
+                kp[e, i, 2 + j] = -w
+                kp[e, 2 + i, j] = -w
+
+
+@nb.njit(cache=True, parallel=True)
+def _planar_positions(conn, x, R, Da, Db, L0, rho0, CN, axial_moment, Bx, By, lam, fp, kp):
+    """:func:`_planar_position_range` over all elements, in parallel chunks of _CHUNK."""
+    n_el = conn.shape[0]
+    n_chunks = (n_el + _CHUNK - 1) // _CHUNK
+    for ch in nb.prange(n_chunks):
+        _planar_position_range(ch * _CHUNK, min(n_el, (ch + 1) * _CHUNK), conn, x, R, Da, Db,
+                               L0, rho0, CN, axial_moment, Bx, By, lam, fp, kp)
+
+
+def evaluate_planar_positions(elements: ElementArrays, x, R, B, lam: float, fp, kp,
+                              parallel: bool = False) -> None:
+    """Position residuals and Hessians of a planar state at fixed rotations, in place.
+
+    The planar form of :func:`rodmag.element.evaluate_positions` (the same numbers on the
+    in-plane position DOFs, to rounding) for the solver's position relaxation. The state and
+    the model must be planar (as :func:`evaluate_planar`; not checked).
+
+    Parameters
+    ----------
+    elements : ElementArrays
+    x : (n_nodes, 3) float, m
+    R : (n_nodes, 3, 3) float
+    B : (3,) or (1, 3) float, T
+        The uniform field (its z component is not used).
+    lam : float
+        Load factor scaling B.
+    fp : (n_el, 4) float, out
+        Forces (N) on ``[x_a, y_a, x_b, y_b]``: the 3D element's local DOFs
+        ``PLANAR_POSITION_DOFS``.
+    kp : (n_el, 4, 4) float, out
+        Position Hessians (N/m) on the same DOFs.
+    parallel : bool
+        Use the multi-threaded driver.
+    """
+    n_el = elements.connectivity.shape[0]
+    B = np.asarray(B, dtype=float).reshape(-1)
+    if B.size != 3:
+        raise ValueError(f"B must be one uniform field vector (3,) T, got shape {B.shape}")
+    if fp.shape != (n_el, 4) or kp.shape != (n_el, 4, 4):
+        raise ValueError(f"fp, kp must be ({n_el}, 4), ({n_el}, 4, 4), got shapes "
+                         f"{fp.shape}, {kp.shape}")
+    args = (elements.connectivity, x, R, elements.reference_triad_a,
+            elements.reference_triad_b, elements.reference_length,
+            elements.reference_relative_translation, elements.stretch_shear_stiffness,
+            elements.axial_magnetic_moment, float(B[0]), float(B[1]), float(lam), fp, kp)
+    if parallel:
+        _planar_positions(*args)
+    else:
+        _planar_position_range(0, n_el, *args)
 
 
 def evaluate_planar(elements: ElementArrays, x, R, B, lam: float, fe, ke, energy, strains,

@@ -46,7 +46,12 @@ from .element import ElementArrays, element_strains, evaluate_elements, evaluate
 from .fields import DipoleField, Field, SumField, UniformField
 from .foundation import FoundationSet
 from .network import DOF_NAMES, Network
-from .planar import PLANAR_LOCAL_DOFS, evaluate_planar
+from .planar import (
+    PLANAR_LOCAL_DOFS,
+    PLANAR_POSITION_DOFS,
+    evaluate_planar,
+    evaluate_planar_positions,
+)
 from .so3 import _exp_so3
 
 __all__ = ["System", "RigidBodyModeError", "State"]
@@ -265,6 +270,7 @@ class System:
         if self._planar:
             self._fe_planar = np.empty((conn.shape[0], 6))
             self._edofs_planar = np.ascontiguousarray(self.edofs[:, PLANAR_LOCAL_DOFS])
+            self._edofs_planar_pos = np.ascontiguousarray(self.edofs[:, PLANAR_POSITION_DOFS])
         #: global DOF numbers of the columns of the last residuals ``_element_terms`` gave
         self._fe_dofs = self.edofs
         # the residual cannot be resolved below the rounding error of the stress resultants
@@ -540,18 +546,29 @@ class System:
         rotation DOFs, without the foundations; the position-position block of the tangent,
         csr on the pattern ``position_pattern[0]``, N/m). The same numbers as
         :meth:`element_terms` restricted to the positions, from the cheaper
-        :func:`rodmag.element.evaluate_positions`. Raises ValueError for a non-uniform field
+        :func:`rodmag.element.evaluate_positions`, or in a planar model (:attr:`planar`;
+        the z residual, at held DOFs, is then not formed) from
+        :func:`rodmag.planar.evaluate_planar_positions`. Raises ValueError for a non-uniform field
         (its gradients add position stiffness) or a network without free positions.
         """
         if self._uniform_field is None:
             raise ValueError(f"position_terms needs a uniform field, got {self.field!r}")
         if self.position_pattern is None:
             raise ValueError("the network has no free position DOFs")
-        fp, kp = evaluate_positions(self.elements, state.x, state.R, self._uniform_field[0], lam,
-                                    parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
-        r = self._minus_loads(scatter_vector(self._edofs_pos, fp, self.n_dofs), lam)
+        parallel = self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS
+        if self._planar:  # the in-plane positions only (z is held in a planar model)
+            n_el = self._fe.shape[0]
+            fp, kp = np.empty((n_el, 4)), np.empty((n_el, 4, 4))
+            evaluate_planar_positions(self.elements, state.x, state.R,
+                                      self._uniform_field[0], lam, fp, kp, parallel=parallel)
+            edofs, local = self._edofs_planar_pos, PLANAR_POSITION_DOFS
+        else:
+            fp, kp = evaluate_positions(self.elements, state.x, state.R,
+                                        self._uniform_field[0], lam, parallel=parallel)
+            edofs, local = self._edofs_pos, _POSITION_LOCAL_DOFS
+        r = self._minus_loads(scatter_vector(edofs, fp, self.n_dofs), lam)
         r.reshape(-1, 6)[:, 3:] = 0.0
-        K = self.position_pattern[0].assemble(kp, ke_dofs=_POSITION_LOCAL_DOFS)
+        K = self.position_pattern[0].assemble(kp, ke_dofs=local)
         return r, K
 
     def evaluate(self, state: State, lam: float, tangent: bool = True):

@@ -19,8 +19,13 @@ import pytest
 
 import lattices as lt
 import rodmag as rm
-from rodmag.element import ElementArrays, evaluate_elements
-from rodmag.planar import PLANAR_LOCAL_DOFS, evaluate_planar
+from rodmag.element import ElementArrays, evaluate_elements, evaluate_positions
+from rodmag.planar import (
+    PLANAR_LOCAL_DOFS,
+    PLANAR_POSITION_DOFS,
+    evaluate_planar,
+    evaluate_planar_positions,
+)
 from rodmag.so3 import exp_so3, left_jacobian_inv, log_so3
 from rodmag.solver import SolverOptions, newton
 from rodmag.system import System
@@ -138,6 +143,31 @@ def test_parallel_driver_equals_the_serial_kernel():
     for a, b in zip(par, serial, strict=True):
         np.testing.assert_array_equal(a, b)
     _close(par[1], _full(el, x, R, B, 0.7)[1][:, P][:, :, P], 1e-12)
+
+
+@pytest.mark.parametrize("model", ["continuum", "rotation"])
+@pytest.mark.parametrize("parallel", [False, True])
+def test_planar_position_kernel_is_the_3d_one_restricted_to_the_plane(model, parallel):
+    """Forces and Hessians at fixed rotations: the 3D positions-only kernel's in-plane rows
+    (its DOFs [x_a, x_b] -> [x_a, y_a, x_b, y_b]), and the planar element kernel's position
+    blocks (the uniform-field position Hessian is the tangent's position block)."""
+    el, x, R = random_planar_case(6, model, n_random=600)  # more than one chunk
+    B, lam = np.array([0.4, -0.7, 0.0]), 1.1
+    n = el.connectivity.shape[0]
+    fp, kp = np.full((n, 4), np.nan), np.full((n, 4, 4), np.nan)
+    evaluate_planar_positions(el, x, R, B, lam, fp, kp, parallel=parallel)
+    f3, k3 = evaluate_positions(el, x, R, B, lam)
+    inplane = [0, 1, 3, 4]
+    _close(fp, f3[:, inplane], 1e-12)
+    _close(kp, k3[:, inplane][:, :, inplane], 1e-12)
+    np.testing.assert_array_equal(kp, np.swapaxes(kp, 1, 2))
+    fe, ke, _, _ = _planar(el, x, R, B, lam)
+    pos = [0, 1, 3, 4]  # the planar element's [x_a, y_a, x_b, y_b]
+    _close(kp, ke[:, pos][:, :, pos], 1e-12)
+    _close(fp, fe[:, pos], 1e-12)
+    np.testing.assert_array_equal(PLANAR_LOCAL_DOFS[pos], PLANAR_POSITION_DOFS)
+    with pytest.raises(ValueError, match="fp, kp must be"):
+        evaluate_planar_positions(el, x, R, B, lam, fp[:, :3], kp)
 
 
 def _dofs_to_state(x, R, dq):
