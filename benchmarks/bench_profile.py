@@ -84,6 +84,9 @@ def _instrument():
         system.evaluate_planar = _timed("element kernel", system.evaluate_planar)
     if hasattr(system, "evaluate_positions"):  # the positions-only kernel of the relaxation
         system.evaluate_positions = _timed("position kernel", system.evaluate_positions)
+    if hasattr(system, "evaluate_planar_positions"):  # ... and its planar form
+        system.evaluate_planar_positions = _timed("position kernel",
+                                                  system.evaluate_planar_positions)
     assembly.Pattern.assemble = _timed("assembly", assembly.Pattern.assemble)
     system.scatter_vector = _timed("assembly", system.scatter_vector)
     solver.scatter_vector = _timed("assembly", solver.scatter_vector)
