@@ -11,8 +11,11 @@ The pattern is built by numba kernels in O(element entries) (``_row_incidence``,
 that touch it, marked in a work array, sorted, and every element entry then looks up its
 position. ``local_dofs`` restricts the pattern to some of the local DOFs (e.g. the position
 DOFs of a rod element), so that its entry table is (n_el, m, m) rather than (n_el, n_loc,
-n_loc). Entry positions and the CSR indptr are int32 when the pattern has fewer than 2^31
-nonzeros.
+n_loc). The table is kept as the start of each element DOF's row (n_el, m) and the
+entries' offsets in the rows (n_el, groups, m), uint16 for rows shorter than 65535, one
+offset row for the local DOFs whose rows have the same columns (the DOFs of one node):
+the 100 x 100 lattice's free-free table takes 29 MB instead of 83 MB of int32 positions.
+Row starts and the CSR indptr are int32 when the pattern has fewer than 2^31 nonzeros.
 
 :meth:`Pattern.cached` returns the pattern of the same (edofs, row_map, col_map,
 local_dofs) built earlier in the process, if any (the last few patterns, 256 MiB of entry
@@ -32,7 +35,8 @@ import scipy.sparse as sp
 __all__ = ["Pattern", "scatter_vector"]
 
 #: Patterns kept by :meth:`Pattern.cached` (most recent last), and the total size (bytes) of
-#: their entry tables: a larger pattern is rebuilt each time rather than held in memory.
+#: their entry tables (``Pattern.nbytes``): a larger pattern is rebuilt each time rather
+#: than held in memory.
 _CACHE_SIZE = 8
 _CACHE_MAX_BYTES = 256 * 2**20
 _CACHE: OrderedDict = OrderedDict()
@@ -84,16 +88,70 @@ def _digest(a):
 
 
 @nb.njit(cache=True)
-def _scatter_matrix(entry, local, ke, data):
-    """data[entry[e, i, j]] += ke[e, local[i], local[j]] for entries >= 0."""
-    n_el, m, _ = entry.shape
+def _scatter_matrix(rowstart, group, offsets, none, local, ke, data):
+    """data[rowstart[e, i] + offsets[e, group[i], j]] += ke[e, local[i], local[j]] for
+    rows in the block (rowstart >= 0) and columns in it (offset != none); e, i, j in
+    order."""
+    n_el, m = rowstart.shape
     for e in range(n_el):
         for i in range(m):
+            r = rowstart[e, i]
+            if r < 0:
+                continue
             li = local[i]
+            off = offsets[e, group[i]]
+            for j in range(m):
+                k = off[j]
+                if k != none:
+                    data[r + k] += ke[e, li, local[j]]
+
+
+@nb.njit(cache=True)
+def _offsets_agree(entry, rowstart, a, b):
+    """True when local DOFs a and b, in every element where both their rows are in the
+    block, have the same columns at the same offsets from their rows' starts."""
+    n_el, m, _ = entry.shape
+    for e in range(n_el):
+        ra = rowstart[e, a]
+        rb = rowstart[e, b]
+        if ra < 0 or rb < 0:
+            continue
+        for j in range(m):
+            ea = entry[e, a, j]
+            eb = entry[e, b, j]
+            if (ea < 0) != (eb < 0) or (ea >= 0 and ea - ra != eb - rb):
+                return False
+    return True
+
+
+@nb.njit(cache=True)
+def _compress_entry(entry, rowstart, group, offsets, none):
+    """offsets[e, g, j] = entry[e, i, j] - rowstart[e, i] (none for a column outside the
+    block) for the local DOFs i of group g whose row is in the block; False if two of a
+    group disagree (the grouping is then not usable)."""
+    n_el, m, _ = entry.shape
+    ng = offsets.shape[1]
+    seen = np.zeros(ng, np.bool_)
+    for e in range(n_el):
+        seen[:] = False
+        for g in range(ng):
+            for j in range(m):
+                offsets[e, g, j] = none
+        for i in range(m):
+            r = rowstart[e, i]
+            if r < 0:
+                continue
+            g = group[i]
             for j in range(m):
                 k = entry[e, i, j]
-                if k >= 0:
-                    data[k] += ke[e, li, local[j]]
+                v = none if k < 0 else k - r
+                if seen[g]:
+                    if offsets[e, g, j] != v:
+                        return False
+                else:
+                    offsets[e, g, j] = v
+            seen[g] = True
+    return True
 
 
 @nb.njit(cache=True)
@@ -258,14 +316,61 @@ class Pattern:
         self.indptr = _pattern_counts(dofs, col_map, start, inc, col_map.size)
         self.nnz = int(self.indptr[-1])
         self.indices = np.empty(self.nnz, np.int32)
-        self.entry = np.full((n_el, m, m), -1,
-                             dtype=np.int32 if self.nnz < 2**31 else np.int64)
+        idx = np.int32 if self.nnz < 2**31 else np.int64
+        entry = np.full((n_el, m, m), -1, dtype=idx)
         if self.nnz:
-            _pattern_fill(dofs, col_map, start, inc, self.indptr, self.indices, self.entry,
+            _pattern_fill(dofs, col_map, start, inc, self.indptr, self.indices, entry,
                           self.shape[1])
-        del start, inc, dofs
+        del start, inc
+        rows = row_map[dofs]
+        del dofs
+        self.rowstart = np.where(rows >= 0, self.indptr[np.maximum(rows, 0)], -1).astype(idx)
+        del rows
+        self._compress(entry)
+        del entry
         if self.nnz < 2**31:  # as scipy keeps it: K.indptr is then this array, not a copy
             self.indptr = self.indptr.astype(np.int32)
+
+    def _compress(self, entry):
+        """The entry table (n_el, m, m) as row starts and offsets in the rows: local DOFs
+        whose rows have the same columns at the same offsets wherever both are in the
+        block (the DOFs of one node) share one offset row (``_offsets_agree``), uint16 when
+        the rows are shorter than 2^16 - 1 (100 x 100 lattice: 83 MB of int32 entries ->
+        29 MB)."""
+        n_el, m = self.rowstart.shape
+        leaders = []
+        group = np.empty(m, np.int64)
+        for i in range(m):
+            for g, a in enumerate(leaders):
+                if _offsets_agree(entry, self.rowstart, a, i):
+                    group[i] = g
+                    break
+            else:
+                group[i] = len(leaders)
+                leaders.append(i)
+        longest = int(np.diff(self.indptr).max()) if self.shape[0] else 0
+        dtype, none = (np.uint16, 2**16 - 1) if longest < 2**16 - 1 else (np.int32, -1)
+        offsets = np.empty((n_el, len(leaders), m), dtype)
+        if not _compress_entry(entry, self.rowstart, group, offsets, none):
+            group = np.arange(m)  # pragma: no cover - a grouping not consistent: none
+            offsets = np.empty((n_el, m, m), dtype)
+            _compress_entry(entry, self.rowstart, group, offsets, none)
+        self.group, self.offsets, self._none = group, offsets, none
+
+    @property
+    def entry(self) -> np.ndarray:
+        """(n_el, m, m) position in the CSR data of each element entry (i, j) of the local
+        DOFs ``local_dofs``, -1 where outside the block (built from the row starts and
+        offsets kept: for inspection)."""
+        off = self.offsets[:, self.group, :].astype(np.int64)
+        full = self.rowstart[:, :, None].astype(np.int64) + off
+        full[(off == self._none) | (self.rowstart[:, :, None] < 0)] = -1
+        return full
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the tables kept per element (row starts and offsets)."""
+        return self.rowstart.nbytes + self.offsets.nbytes
 
     @classmethod
     def cached(cls, edofs: np.ndarray, row_map: np.ndarray, col_map: np.ndarray,
@@ -285,7 +390,8 @@ class Pattern:
                                  local.astype(np.int64)).size
         except (IndexError, ValueError, TypeError):  # the constructor says what is wrong
             m = local.size
-        if edofs.shape[0] * m * m * 4 > _CACHE_MAX_BYTES:  # too large to keep: no digest
+        # too large to keep (int32 row starts, uint16 offsets at most): no digest
+        if edofs.shape[0] * m * (4 + 2 * m) > _CACHE_MAX_BYTES:
             return cls(edofs, row_map, col_map, local_dofs)
         key = []
         for a in (edofs, row_map, col_map, () if local_dofs is None else local_dofs):
@@ -298,7 +404,7 @@ class Pattern:
             return pat
         pat = cls(edofs, row_map, col_map, local_dofs)
         _CACHE[key] = pat
-        while len(_CACHE) > _CACHE_SIZE or sum(p.entry.nbytes for p in _CACHE.values()) \
+        while len(_CACHE) > _CACHE_SIZE or sum(p.nbytes for p in _CACHE.values()) \
                 > _CACHE_MAX_BYTES:
             _CACHE.popitem(last=False)
         return pat
@@ -333,11 +439,11 @@ class Pattern:
                 local.size and ke.shape[1] <= local.max()):
             raise ValueError(f"ke must be (n_el, n_loc, n_loc) element matrices over all local "
                              f"DOFs (or pass ke_dofs), got shape {ke.shape}")
-        if ke.shape[0] != self.entry.shape[0]:
-            raise ValueError(f"ke must have one matrix per element ({self.entry.shape[0]}), "
+        if ke.shape[0] != self.rowstart.shape[0]:
+            raise ValueError(f"ke must have one matrix per element ({self.rowstart.shape[0]}), "
                              f"got shape {ke.shape}")
         data = np.zeros(self.nnz)
-        _scatter_matrix(self.entry, local, ke, data)
+        _scatter_matrix(self.rowstart, self.group, self.offsets, self._none, local, ke, data)
         K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
         K._rodmag_pattern = self  # rodmag.linsolve keeps the symbolic factorisation here
         return K

@@ -22,6 +22,23 @@ def _reference(edofs, row_map, col_map, ke, local=None):
     return K
 
 
+def _check_entry_table(pat, edofs, row_map, col_map):
+    """pat.entry (rebuilt from the row starts and offsets) against each entry's position
+    found in the CSR arrays by search."""
+    entry = pat.entry
+    local = pat.local_dofs
+    for e in range(edofs.shape[0]):
+        for a, i in enumerate(local):
+            for b, j in enumerate(local):
+                r, c = row_map[edofs[e, i]], col_map[edofs[e, j]]
+                if r < 0 or c < 0:
+                    assert entry[e, a, b] == -1
+                else:
+                    lo, hi = pat.indptr[r], pat.indptr[r + 1]
+                    k = lo + np.searchsorted(pat.indices[lo:hi], c)
+                    assert pat.indices[k] == c and entry[e, a, b] == k
+
+
 def _random_case(seed, n_dofs=40, n_el=30, n_loc=6):
     rng = np.random.default_rng(seed)
     edofs = np.stack([rng.choice(n_dofs, n_loc, replace=False) for _ in range(n_el)])
@@ -45,7 +62,8 @@ def test_pattern_matches_dense_reference(seed):
     assert K.has_sorted_indices
     K.sum_duplicates()
     assert K.nnz == pat.nnz
-    assert pat.entry.dtype == np.int32
+    assert pat.rowstart.dtype == np.int32 and pat.offsets.dtype == np.uint16
+    _check_entry_table(pat, edofs, row_map, row_map)
 
 
 def test_pattern_local_dofs_and_rectangular_block():
@@ -55,6 +73,7 @@ def test_pattern_local_dofs_and_rectangular_block():
     assert pat.entry.shape == (edofs.shape[0], 3, 3)
     assert np.allclose(pat.assemble(ke).toarray(),
                        _reference(edofs, row_map, row_map, ke, local), atol=1e-12)
+    _check_entry_table(pat, edofs, row_map, row_map)
     col_map = np.where(row_map % 2 == 0, row_map // 2, -1)
     pat2 = Pattern(edofs, row_map, col_map)
     assert np.allclose(pat2.assemble(ke).toarray(),
@@ -80,7 +99,7 @@ def test_cached_pattern_is_shared_only_for_equal_arrays():
 
 def test_cache_keeps_its_byte_bound(monkeypatch):
     edofs, row_map, ke = _random_case(5)
-    small = Pattern(edofs, row_map, row_map).entry.nbytes
+    small = Pattern(edofs, row_map, row_map).nbytes
     monkeypatch.setattr(assembly, "_CACHE_MAX_BYTES", int(2.5 * small))
     monkeypatch.setattr(assembly, "_CACHE", assembly.OrderedDict())
     pats = [Pattern.cached(np.roll(edofs, k, axis=0), row_map, row_map) for k in range(4)]
@@ -166,14 +185,14 @@ def test_index_arrays_are_int32_and_shared_with_the_assembled_matrix():
 
 
 def test_cache_bound_counts_the_local_dofs_kept(monkeypatch):
-    """A planar pattern keeps 2 of 6 local DOFs here: its (n_el, 2, 2) entry table is what
-    the cache's byte bound weighs, not (n_el, 6, 6)."""
+    """A planar pattern keeps 2 of 6 local DOFs here: its tables for (n_el, 2, 2) entries
+    are what the cache's byte bound weighs, not those for (n_el, 6, 6)."""
     edofs, row_map, ke = _random_case(8)
     planar = row_map.copy()
     planar[edofs[:, [1, 2, 4, 5]].ravel()] = -1
     planar = np.unique(planar, return_inverse=True)[1] - 1
-    kept = edofs.shape[0] * 2 * 2 * 4
-    monkeypatch.setattr(assembly, "_CACHE_MAX_BYTES", 2 * kept)  # < n_el * 6 * 6 * 4
+    kept = edofs.shape[0] * 2 * (4 + 2 * 2)  # int32 row starts, uint16 offsets at most
+    monkeypatch.setattr(assembly, "_CACHE_MAX_BYTES", 2 * kept)  # < n_el * 6 * (4 + 12)
     monkeypatch.setattr(assembly, "_CACHE", assembly.OrderedDict())
     a = Pattern.cached(edofs, planar, planar)
     assert a.entry.shape[1:] == (2, 2)
@@ -182,3 +201,39 @@ def test_cache_bound_counts_the_local_dofs_kept(monkeypatch):
     assert Pattern.cached(edofs, row_map, row_map) is not full
     with pytest.raises(ValueError, match="edofs must be DOF numbers"):
         Pattern.cached(edofs + row_map.size, row_map, row_map)
+
+
+def _node_case(seed, n_nodes=30, n_el=45, dofs_per_node=3):
+    """Two-node elements over nodes of 3 DOFs each (local DOFs [node a's, node b's]), some
+    DOFs constrained: the rows of one node's free DOFs share their columns."""
+    rng = np.random.default_rng(seed)
+    pairs = np.array([rng.choice(n_nodes, 2, replace=False) for _ in range(n_el)])
+    k = dofs_per_node
+    edofs = (k * pairs[:, :, None] + np.arange(k)[None, None, :]).reshape(n_el, 2 * k)
+    n_dofs = k * n_nodes
+    row_map = np.arange(n_dofs)
+    row_map[rng.choice(n_dofs, 7, replace=False)] = -1  # constrained here and there
+    row_map = np.where(row_map >= 0, np.cumsum(row_map >= 0) - 1, -1)
+    ke = rng.normal(size=(n_el, 2 * k, 2 * k))
+    return edofs, row_map, ke
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_node_rows_share_one_offset_row(seed):
+    """The free DOFs of a node have rows with the same columns: their offsets are stored
+    once (two groups: the element's two nodes), also where some of them are constrained
+    (a row outside the block matches any); the matrices are those of the reference."""
+    edofs, row_map, ke = _node_case(seed)
+    pat = Pattern(edofs, row_map, row_map)
+    assert pat.offsets.shape == (edofs.shape[0], 2, 6)
+    assert np.array_equal(pat.group, [0, 0, 0, 1, 1, 1])
+    assert np.allclose(pat.assemble(ke).toarray(), _reference(edofs, row_map, row_map, ke),
+                       atol=1e-12)
+    _check_entry_table(pat, edofs, row_map, row_map)
+    # a rectangular block whose columns are only some DOFs: still one offset row a node
+    col_map = np.where(np.arange(row_map.size) % 3 != 1, row_map, -1)
+    col_map = np.where(col_map >= 0, np.cumsum(col_map >= 0) - 1, -1)
+    pat2 = Pattern(edofs, row_map, col_map)
+    assert np.allclose(pat2.assemble(ke).toarray(), _reference(edofs, row_map, col_map, ke),
+                       atol=1e-12)
+    _check_entry_table(pat2, edofs, row_map, col_map)
