@@ -40,7 +40,8 @@ Execution (:func:`sweep`)
     ``scheduler="tcp://host:port"`` or ``client=dask.distributed.Client(...)`` the same tasks go
     to a Dask cluster (``client.submit`` and ``as_completed``). Whatever the executor, each point
     runs through :func:`run_point`, which never raises: the sweep goes on whatever a design does.
-    The local pool keeps at most ``workers`` points in flight; when a design kills its worker
+    The local pool keeps at most two points per worker in flight (one running, one queued
+    behind it, so that no worker waits for the next point); when a design kills its worker
     (``os._exit``, a segfault, the out-of-memory killer) the pool breaks, the other points in
     flight are run again one at a time in a fresh single-worker pool, and only the one whose
     worker dies there is 'failed' ("its worker process died"); the rest of the sweep goes on.
@@ -1367,8 +1368,14 @@ def _crash_record(message: str) -> dict:
             "worker": None}
 
 
+#: Points in flight per worker of a local pool: one running and one queued behind it, so a
+#: worker that finishes starts its next point at once instead of waiting for this process
+#: to record the result and send another.
+_IN_FLIGHT_PER_WORKER = 2
+
+
 def _run_pool(task_fn, todo, record, workers: int, timeout, threads) -> None:
-    """Local worker processes, at most ``workers`` points in flight.
+    """Local worker processes, at most ``_IN_FLIGHT_PER_WORKER * workers`` points in flight.
 
     A worker that dies breaks the pool and every point in flight with it. Those points are
     suspects: each runs alone in a single-worker pool; the one that breaks that pool is
@@ -1379,16 +1386,19 @@ def _run_pool(task_fn, todo, record, workers: int, timeout, threads) -> None:
 
     pending = deque(todo)
     while pending:
-        suspects = _pool_pass(task_fn, pending, record, workers, timeout, threads)
+        suspects = _pool_pass(task_fn, pending, record, workers, timeout, threads,
+                              _IN_FLIGHT_PER_WORKER * workers)
         queue = deque(suspects)
         while queue:  # one at a time: a break names its culprit
-            for did, seq, p in _pool_pass(task_fn, queue, record, 1, timeout, threads):
+            for did, seq, p in _pool_pass(task_fn, queue, record, 1, timeout, threads, 1):
                 record(did, seq, p, _crash_record(_DIED))
 
 
-def _pool_pass(task_fn, pending, record, workers: int, timeout, threads) -> list:
-    """Run points from the deque ``pending`` (taken from its left) in one pool until it is
-    empty or the pool breaks; returns the points that were in flight when it broke."""
+def _pool_pass(task_fn, pending, record, workers: int, timeout, threads,
+               max_in_flight: int) -> list:
+    """Run points from the deque ``pending`` (taken from its left) in one pool of
+    ``workers`` processes, at most ``max_in_flight`` submitted at a time, until it is empty
+    or the pool breaks; returns the points that were in flight when it broke."""
     from concurrent.futures.process import BrokenProcessPool
 
     in_flight: dict = {}
@@ -1411,7 +1421,7 @@ def _pool_pass(task_fn, pending, record, workers: int, timeout, threads) -> list
                                 initargs=(task_fn, threads)) as pool:
         try:
             while pending or in_flight:
-                while pending and len(in_flight) < workers and not broken:
+                while pending and len(in_flight) < max_in_flight and not broken:
                     item = pending.popleft()
                     try:
                         fut = pool.submit(run_point, task_fn, item[2], timeout, threads)
