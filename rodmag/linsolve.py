@@ -74,9 +74,12 @@ _RELAX = np.array([[8, 0.2], [1 << 30, 0.02]])
 _SUPERNODAL_MIN_NNZ = 100_000
 
 #: factors of at least this many bytes are allocated after the heap's freed pages were
-#: returned to the operating system (``rodmag._memory.release_freed_memory``: 1-3 ms; the
-#: 100 x 100 lattice's peak resident memory ~0.1 GiB lower)
-_TRIM_BYTES = 64 * 2**20
+#: returned to the operating system (``rodmag._memory.release_freed_memory``: 1-3 ms, and
+#: the pages the next temporaries fault in again). At 100 x 100 the free-free factor (169
+#: MB, the solve's peak) has it, the positions' (77 MB) not: peak RSS 2.03 -> 1.93 GiB, CPU
+#: time of the solve alike (7.6 s against 7.7 s, medians of 3 alternating runs); trimming
+#: before both (64 MiB) gained nothing more at ~0.2 s of page faults
+_TRIM_BYTES = 128 * 2**20
 
 _BACKENDS = ("auto", "superlu")
 _backend = os.environ.get("RODMAG_LINSOLVE", "auto").lower()
