@@ -255,15 +255,37 @@ def _pattern_fill(dofs, col_map, start, inc, indptr, indices, entry, n_block_col
                     entry[e, i, j] = pos[c]
 
 
-def _used_local_dofs(edofs, row_map, col_map, local_dofs) -> np.ndarray:
-    """The local DOFs (of ``local_dofs``) that some element has in the block's rows or
-    columns: the others carry no entry (e.g. the out-of-plane DOFs of a planar model).
-    One column of edofs at a time (no (n_el, m) copy)."""
+@nb.njit(cache=True)
+def _used_columns(edofs, row_map, col_map, local_dofs):
+    """(m,) bool: local DOF local_dofs[k] of some element maps into the rows or columns."""
+    m = local_dofs.shape[0]
+    used = np.zeros(m, np.bool_)
+    left = m
+    for e in range(edofs.shape[0]):
+        for k in range(m):
+            if not used[k]:
+                d = edofs[e, local_dofs[k]]
+                if row_map[d] >= 0 or col_map[d] >= 0:
+                    used[k] = True
+                    left -= 1
+        if left == 0:
+            break
+    return used
+
+
+def _used_local_dofs(edofs, row_map, col_map, local_dofs, checked=False) -> np.ndarray:
+    """The local DOFs (of ``local_dofs``, int64) that some element has in the block's rows
+    or columns: the others carry no entry (e.g. the out-of-plane DOFs of a planar model).
+    Raises IndexError for DOF numbers outside the maps (unless ``checked``)."""
     if edofs.shape[0] == 0:
         return local_dofs
-    used = [bool(np.any(row_map[edofs[:, c]] >= 0) or np.any(col_map[edofs[:, c]] >= 0))
-            for c in local_dofs]
-    return local_dofs[np.array(used, dtype=bool)]
+    edofs = np.asarray(edofs, dtype=np.int64)
+    row_map = np.asarray(row_map, dtype=np.int64)
+    col_map = np.asarray(col_map, dtype=np.int64)
+    if not checked and (edofs.min() < 0 or edofs.max() >= min(row_map.size, col_map.size)
+                        or local_dofs.min() < 0 or local_dofs.max() >= edofs.shape[1]):
+        raise IndexError("edofs outside the DOF maps")
+    return local_dofs[_used_columns(edofs, row_map, col_map, local_dofs)]
 
 
 def scatter_vector(edofs: np.ndarray, fe: np.ndarray, n_dofs: int) -> np.ndarray:
@@ -308,7 +330,8 @@ class Pattern:
                              f"{edofs.max()}]")
         self.shape = (int(row_map.max()) + 1 if row_map.size else 0,
                       int(col_map.max()) + 1 if col_map.size else 0)
-        self.local_dofs = _used_local_dofs(edofs, row_map, col_map, self.local_dofs)
+        self.local_dofs = _used_local_dofs(edofs, row_map, col_map, self.local_dofs,
+                                           checked=True)
         self._ke_positions: dict = {}  # see _positions_in
         dofs = np.ascontiguousarray(edofs[:, self.local_dofs])
         m = dofs.shape[1]
