@@ -99,11 +99,11 @@ def _scatter_matrix(rowstart, group, offsets, none, local, ke, data):
             if r < 0:
                 continue
             li = local[i]
-            off = offsets[e, group[i]]
+            g = group[i]
             for j in range(m):
-                k = off[j]
+                k = offsets[e, g, j]
                 if k != none:
-                    data[r + k] += ke[e, li, local[j]]
+                    data[np.uint64(r) + np.uint64(k)] += ke[e, li, local[j]]
 
 
 @nb.njit(cache=True)
