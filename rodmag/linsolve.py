@@ -16,8 +16,10 @@ Backends (chosen automatically, :func:`factorize`):
   (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
   blocks per supernode; 2.65x faster than the simplicial one on the 100 x 100 lattice
   tangent, ``benchmarks/bench_linsolve.py``), and simplicial (``_ldl_numeric``,
-  up-looking), kept as the reference and for patterns whose L has fewer than
-  ``_SUPERNODAL_MIN_NNZ`` nonzeros (S4-sized ones). No pivoting: a pivot
+  up-looking, on the row structure of L found once per pattern by ``_ldl_rows``: T.
+  Davis's LDL without the elimination-tree walk in every factorisation), kept as the
+  reference and for patterns whose L has fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros
+  (S4-sized ones). No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
   ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
   (Sylvester's law) whether or not K is definite.
@@ -130,24 +132,30 @@ def _ldl_symbolic(n, Ap, Ai):
 
 
 @nb.njit(cache=True)
-def _ldl_numeric(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, pivot_tol):
-    """Up-looking LDL^T of the upper triangle whose values are data[src] (CSC Ap, Ai).
+def _ldl_rows(n, Ap, Ai, parent, Lp):
+    """The structure of the strict lower L of the up-looking LDL^T, once per pattern.
 
-    Fills Li, Lx (strict lower L by columns, unit diagonal) and D. Returns -1, or the
-    column whose pivot |D| fell below pivot_tol (the factor is then unusable).
-    """
-    y = np.zeros(n)
+    (Ap, Ai) the permuted upper triangle by columns, (parent, Lp) from :func:`_ldl_symbolic`.
+    Returns Li (nnz_L,) int32, the row of every entry of L by columns (rows increasing), and
+    row k's entries in the order the numeric factorisation visits them (the reach of column
+    k of the upper triangle in the elimination tree, in topological order): their columns
+    Ri (nnz_L,) int32 and places Rpos (nnz_L,) int64 in Li / Lx, at Rp[k]:Rp[k + 1]
+    (Rp (n + 1,) int64). The etree walk of T. Davis's LDL, done once instead of at every
+    factorisation."""
+    nnz = Lp[n]
+    Li = np.empty(nnz, np.int32)
+    Ri = np.empty(nnz, np.int32)
+    Rpos = np.empty(nnz, np.int64)
+    Rp = np.zeros(n + 1, np.int64)
     pattern = np.empty(n, np.int64)
     flag = np.empty(n, np.int64)
     lnz = np.zeros(n, np.int64)
+    q = 0
     for k in range(n):
-        y[k] = 0.0
         top = n
         flag[k] = k
-        lnz[k] = 0
         for p in range(Ap[k], Ap[k + 1]):
             i = Ai[p]
-            y[i] += data[src[p]]
             length = 0
             while flag[i] != k:
                 pattern[length] = i
@@ -158,20 +166,42 @@ def _ldl_numeric(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, pivot_tol):
                 top -= 1
                 length -= 1
                 pattern[top] = pattern[length]
-        dk = y[k]
-        y[k] = 0.0
         for t in range(top, n):
             i = pattern[t]
+            p2 = Lp[i] + lnz[i]
+            Li[p2] = k
+            lnz[i] += 1
+            Ri[q] = i
+            Rpos[q] = p2
+            q += 1
+        Rp[k + 1] = q
+    return Li, Rp, Ri, Rpos
+
+
+@nb.njit(cache=True)
+def _ldl_numeric(n, Ap, Ai, src, data, Lp, Li, Rp, Ri, Rpos, Lx, D, pivot_tol):
+    """Up-looking LDL^T of the upper triangle whose values are data[src] (CSC Ap, Ai), on
+    the structure (Lp, Li, Rp, Ri, Rpos) of :func:`_ldl_rows`.
+
+    Fills Lx (strict lower L by columns, unit diagonal) and D. Returns -1, or the column
+    whose pivot |D| fell below pivot_tol (the factor is then unusable).
+    """
+    y = np.zeros(n)
+    for k in range(n):
+        for p in range(Ap[k], Ap[k + 1]):
+            y[Ai[p]] += data[src[p]]
+        dk = y[k]
+        y[k] = 0.0
+        for t in range(Rp[k], Rp[k + 1]):  # row k of L: a sparse triangular solve
+            i = Ri[t]
             yi = y[i]
             y[i] = 0.0
-            p2 = Lp[i] + lnz[i]
+            p2 = Rpos[t]
             for p in range(Lp[i], p2):
                 y[Li[p]] -= Lx[p] * yi
             lki = yi / D[i]
             dk -= lki * yi
-            Li[p2] = k
             Lx[p2] = lki
-            lnz[i] += 1
         D[k] = dk
         if not abs(dk) > pivot_tol:
             return k
@@ -875,6 +905,7 @@ class _Symbolic:
         self._etree = _ldl_symbolic(n, Ap, Ai)
         self.nnz_L = int(self._etree[1][-1])
         self._upper = None
+        self._rows = None
         self.sptr = None
         self.spare = None  # a supernodal factor's values to reuse (``_ldl``)
         #: the numeric kernel used by default for this pattern
@@ -908,7 +939,7 @@ class _Symbolic:
         self.rptr, self.rows, self.col2sup = _supernode_rows(sptr, nrows, Bp, Bi, parent)
         del Bp, Bi, parent, Lp
         if self.supernodal:  # not needed by the supernodal kernel: recomputed if asked
-            self._upper = self._etree = None
+            self._upper = self._etree = self._rows = None
         self.xptr = np.zeros(nrows.size + 1, np.int64)
         width = np.diff(sptr)
         size = nrows * width - width * (width - 1) // 2  # the lower trapezoids
@@ -943,6 +974,16 @@ class _Symbolic:
             Ap, Ai, _ = self.upper
             self._etree = _ldl_symbolic(self.n, Ap, Ai)
         return self._etree
+
+    @property
+    def lower(self):
+        """(Li, Rp, Ri, Rpos): the structure of the simplicial L (``_ldl_rows``), computed
+        at the first simplicial factorisation and shared by every factor of the pattern."""
+        if self._rows is None:
+            Ap, Ai, _ = self.upper
+            parent, Lp = self.etree
+            self._rows = _ldl_rows(self.n, Ap, Ai, parent, Lp)
+        return self._rows
 
     @property
     def parent(self):
@@ -1103,12 +1144,13 @@ def _ldl(K, supernodal: bool | None = None):
         L = Lx
     else:
         Ap, Ai, src = sym.upper
-        parent, Lp = sym.etree
-        if 12 * sym.nnz_L >= _TRIM_BYTES:
+        Lp = sym.Lp
+        Li, Rp, Ri, Rpos = sym.lower  # L's structure, shared by the pattern's factors
+        if 8 * sym.nnz_L >= _TRIM_BYTES:
             release_freed_memory()
-        Li = np.empty(sym.nnz_L, np.int32)  # row indices < n
         Lx = np.empty(sym.nnz_L)
-        bad = _ldl_numeric(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, _PIVOT_TOL * dmax)
+        bad = _ldl_numeric(n, Ap, Ai, src, data, Lp, Li, Rp, Ri, Rpos, Lx, D,
+                           _PIVOT_TOL * dmax)
         L = (Lp, Li, Lx)
     if bad >= 0:
         if supernodal:

@@ -1,6 +1,7 @@
 """rodmag.linsolve: the LDL^T path against SuperLU, its symbolic reuse, inertia, fallbacks, and
 the supernodal kernel against the simplicial reference (`_ldl_numeric`)."""
 
+import numba as nb
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -525,3 +526,90 @@ def test_checked_solves_refine_then_hand_over(monkeypatch, columns):
         assert (f._fallback is None) == refined_only
         assert x.shape == B.shape
         np.testing.assert_allclose(K @ x, B, atol=1e-9 * np.abs(B).max())
+
+
+@nb.njit(cache=True)
+def _ldl_numeric_walk(n, Ap, Ai, src, data, parent, Lp, Li, Lx, D, pivot_tol):
+    """Reference: T. Davis's up-looking LDL^T, which walks the elimination tree for the
+    pattern of every row at every factorisation (the engine's kernel before ``_ldl_rows``
+    moved that walk into the symbolic analysis). Fills Li, Lx and D; -1 or the failed
+    column."""
+    y = np.zeros(n)
+    pattern = np.empty(n, np.int64)
+    flag = np.empty(n, np.int64)
+    lnz = np.zeros(n, np.int64)
+    for k in range(n):
+        y[k] = 0.0
+        top = n
+        flag[k] = k
+        lnz[k] = 0
+        for p in range(Ap[k], Ap[k + 1]):
+            i = Ai[p]
+            y[i] += data[src[p]]
+            length = 0
+            while flag[i] != k:
+                pattern[length] = i
+                length += 1
+                flag[i] = k
+                i = parent[i]
+            while length > 0:
+                top -= 1
+                length -= 1
+                pattern[top] = pattern[length]
+        dk = y[k]
+        y[k] = 0.0
+        for t in range(top, n):
+            i = pattern[t]
+            yi = y[i]
+            y[i] = 0.0
+            p2 = Lp[i] + lnz[i]
+            for p in range(Lp[i], p2):
+                y[Li[p]] -= Lx[p] * yi
+            lki = yi / D[i]
+            dk -= lki * yi
+            Li[p2] = k
+            Lx[p2] = lki
+            lnz[i] += 1
+        D[k] = dk
+        if not abs(dk) > pivot_tol:
+            return k
+    return -1
+
+
+@pytest.mark.parametrize("case", ["lattice", "indefinite", "pivot"])
+def test_simplicial_kernel_on_the_row_structure_equals_the_etree_walk(case):
+    """Bit for bit: the same operations in the same order (the structure is the walk's)."""
+    _, K, _ = _tangent(elements=12, seed=3)
+    if case == "lattice":
+        S = rm.System(_grid_network(), rm.UniformField([0, 0.05, 0]))
+        K = S.evaluate(S.initial_state(), 1.0)[1]
+    if case == "indefinite":
+        K = (K - 1.5 * np.median(K.diagonal()) * sp.identity(K.shape[0])).tocsr()
+    K = sp.csr_matrix(K)
+    K.sum_duplicates()
+    K.sort_indices()
+    sym = ls._Symbolic(K.shape[0], K.indptr.copy(), K.indices.copy())
+    Ap, Ai, src = sym.upper
+    parent, Lp = sym.etree
+    n, data = sym.n, np.ascontiguousarray(K.data)
+    tol = 0.0 if case != "pivot" else 0.5 * np.abs(data).max()
+    Li_ref, Lx_ref, D_ref = np.empty(sym.nnz_L, np.int32), np.empty(sym.nnz_L), np.empty(n)
+    bad_ref = _ldl_numeric_walk(n, Ap, Ai, src, data, parent, Lp, Li_ref, Lx_ref, D_ref, tol)
+    Li, Rp, Ri, Rpos = sym.lower
+    Lx, D = np.empty(sym.nnz_L), np.empty(n)
+    bad = ls._ldl_numeric(n, Ap, Ai, src, data, Lp, Li, Rp, Ri, Rpos, Lx, D, tol)
+    assert bad == bad_ref
+    if case == "pivot":
+        assert bad >= 0
+        np.testing.assert_array_equal(D[:bad + 1], D_ref[:bad + 1])
+        return
+    assert bad == -1
+    np.testing.assert_array_equal(Li, Li_ref)
+    np.testing.assert_array_equal(Lx, Lx_ref)
+    np.testing.assert_array_equal(D, D_ref)
+    assert Rp[-1] == sym.nnz_L and np.all(np.diff(Rp) >= 0)
+    if case == "indefinite":
+        assert np.any(D < 0)
+    # every factor of the pattern shares the one row structure
+    f1, f2 = ls._ldl(K, supernodal=False), ls._ldl(K, supernodal=False)
+    assert f1._L[1] is f2._L[1]
