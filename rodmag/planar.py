@@ -53,6 +53,8 @@ solver's force scale and stretch check do not change.
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -272,6 +274,17 @@ def _planar_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_momen
 
 
 @nb.njit(cache=True)
+def _half_angle_cot(h):
+    """h cot(h) (h = phi / 2), the diagonal of J_l(phi)^-1 on the plane: one tangent
+    instead of the six trigonometric calls of the J_l^-1 coefficients and their
+    derivatives; the series 1 - h^2/3 - h^4/45 below |h| = 1e-3 (error < 1e-20)."""
+    if abs(h) < 1e-3:
+        h2 = h * h
+        return 1.0 - h2 / 3.0 - h2 * h2 / 45.0
+    return h / math.tan(h)
+
+
+@nb.njit(cache=True)
 def _planar_position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_moment, Bx, By,
                            lam, fp, kp):
     """Position residuals and Hessians of elements start..stop-1 of a planar state at fixed
@@ -285,11 +298,8 @@ def _planar_position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_
     """
     for e in range(start, stop):
         q00, q01, q10, q11, _, psi, wx, wy, y0, y1 = _planar_motion(e, conn, x, R, Da, Db)
-        phi = psi[2]
-        sq = phi * phi
-        bi = _jlinv_coefficients(sq)[3]
-        c = 1.0 - bi * sq  # J_l^-1 = [[c, h], [-h, c]] on the plane
-        h = 0.5 * phi
+        h = 0.5 * psi[2]
+        c = _half_angle_cot(h)  # J_l^-1 = [[c, h], [-h, c]] on the plane
         l0 = L0[e]
         d0 = CN[e, 0] / l0
         d1 = CN[e, 1] / l0

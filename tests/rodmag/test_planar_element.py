@@ -170,6 +170,17 @@ def test_planar_position_kernel_is_the_3d_one_restricted_to_the_plane(model, par
         evaluate_planar_positions(el, x, R, B, lam, fp[:, :3], kp)
 
 
+def test_half_angle_cot_is_the_planar_diagonal_of_jl_inverse():
+    """h cot h against J_l(phi)^-1's diagonal on the plane, across the series switch."""
+    from rodmag.planar import _half_angle_cot
+
+    phis = np.r_[0.0, 1e-12, -1e-6, 2e-3 - 1e-12, 2e-3 + 1e-12, -2e-3, 0.3, -1.0, 2.5,
+                 np.pi - 1e-9, -(np.pi - 1e-9)]
+    for phi in phis:
+        ref = left_jacobian_inv([0.0, 0.0, phi])[0, 0]
+        assert abs(_half_angle_cot(0.5 * phi) - ref) <= 1e-15 * max(1.0, abs(ref)), phi
+
+
 def _dofs_to_state(x, R, dq):
     """State after the planar increment dq (n_nodes, 3) = (dx, dy, dtheta) per node."""
     x2 = x.copy()
