@@ -9,13 +9,14 @@ compilation, and, when :func:`kernel_cache_state` finds the cache cold, first pr
 apart from the solve times, whenever it was noticeable.
 
 Two cores compile at once. numba compiles one function at a time, on one core, and the 3D
-element kernel alone is about half of the work. On a cold cache with more than one core,
-:func:`warm_up` therefore first compiles in two worker processes side by side
+element kernel alone is about half of the work. On a cold cache with a second core idle
+(``_SIDE_BY_SIDE_IDLE`` cores beyond the load average), :func:`warm_up` therefore first
+compiles in two worker processes side by side
 (``python -m rodmag.app.warmup PART``, :data:`PARTS`): one the 3D element kernel, the other
 everything a planar solve needs. Each writes its kernels into the shared numba cache; the
 tiny solves then run in this process and load them. A worker that fails or exceeds
-:data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself, as with
-one core.
+:data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself, as on a
+busy machine or with one core.
 
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
@@ -137,11 +138,14 @@ def _tiny_solve() -> None:
 
 
 def _compile_elements() -> None:
-    """The 3D element kernel, with the argument types a solve passes it."""
+    """The 3D kernels (the element kernel and the positions-only one), with the argument
+    types a solve passes them."""
     import rodmag as rm
 
     system = rm.System(*_tiny_cantilever(False))
-    system._element_terms(system.initial_state(), 1.0)
+    state = system.initial_state()
+    system._element_terms(state, 1.0)
+    system.position_terms(state, 1.0)
 
 
 def _compile_planar() -> None:
@@ -149,6 +153,21 @@ def _compile_planar() -> None:
     import rodmag as rm
 
     rm.solve(*_tiny_cantilever(True))
+
+
+#: Idle cores (cores minus the 1-minute load average) needed to compile side by side: the
+#: workers repeat some work (imports, the small shared kernels, about 10 s of CPU in all), which
+#: only pays when the second worker gets a core of its own.
+_SIDE_BY_SIDE_IDLE = 1.5
+
+
+def _idle_cores() -> float:
+    """Cores minus the 1-minute load average (cores alone where the load is unknown)."""
+    cores = float(os.cpu_count() or 1)
+    try:
+        return cores - os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average on this platform
+        return cores
 
 
 #: The parts compiled side by side on a cold cache, each in its own worker process.
@@ -207,7 +226,7 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     if state.cold:
         say("compiling kernels (first run only) ...")
     t0 = time.perf_counter()
-    if state.cold and (os.cpu_count() or 1) > 1:
+    if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
         _compile_side_by_side()  # what a worker missed is compiled by the tiny solve
     _tiny_solve()
     spent = time.perf_counter() - t0

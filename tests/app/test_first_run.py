@@ -43,7 +43,7 @@ def test_notice_comes_before_compiling(monkeypatch):
     seen = []
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
-    monkeypatch.setattr(warmup.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
     monkeypatch.setattr(warmup, "_compile_side_by_side",
                         lambda: seen.append(("workers", stream.getvalue())))
     monkeypatch.setattr(warmup, "_tiny_solve",
@@ -54,11 +54,14 @@ def test_notice_comes_before_compiling(monkeypatch):
     assert "not included in the solve times" in stream.getvalue()
 
 
-def test_one_core_compiles_in_this_process(monkeypatch):
+@pytest.mark.parametrize("cores, load", [(1, 0.0), (2, 1.0), (None, 0.0)])
+def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, load):
+    """One core, or two with one of them busy: the workers would not run side by side."""
     seen = []
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
-    monkeypatch.setattr(warmup.os, "cpu_count", lambda: 1)
+    monkeypatch.setattr(warmup.os, "cpu_count", lambda: cores)
+    monkeypatch.setattr(warmup.os, "getloadavg", lambda: (load, load, load))
     monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: seen.append("workers"))
     monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append("here"))
     warmup.warm_up(io.StringIO())
@@ -154,9 +157,12 @@ def test_validate_passes_a_progress_callback_when_offered(tmp_path, monkeypatch)
 def test_real_first_run_compiles_once(tmp_path):
     """A fresh numba cache: the notice, then the compile; the second run is silent."""
     code = "from rodmag.app.warmup import warm_up; warm_up()"
-    # the first run counts what this process itself compiles: with two cores the workers
-    # compile everything and the tiny solves here only load it (the split is complete)
+    # the first run compiles side by side whatever the load, and counts what this process
+    # itself compiles: the workers compile everything, the tiny solves here only load it
+    # (the split into PARTS is complete)
     first_code = (
+        "from rodmag.app import warmup\n"
+        "warmup._idle_cores = lambda: 2.0\n"
         "from numba.core import event\n"
         "n = []\n"
         "class Count(event.Listener):\n"
@@ -169,8 +175,7 @@ def test_real_first_run_compiles_once(tmp_path):
                            text=True, timeout=900, check=True)
     assert first.stderr.startswith("compiling kernels (first run only)")
     assert "kernels compiled in" in first.stderr
-    if (os.cpu_count() or 1) > 1:
-        assert first.stdout.startswith("0 []"), first.stdout
+    assert first.stdout.startswith("0 []"), first.stdout
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=600, check=True)
     assert "compiling" not in second.stderr
