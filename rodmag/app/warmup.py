@@ -155,15 +155,33 @@ def _compile_planar() -> None:
     rm.solve(*_tiny_cantilever(True))
 
 
-#: Idle cores (cores minus the 1-minute load average) needed to compile side by side: the
-#: workers repeat some work (imports, the small shared kernels, about 10 s of CPU in all), which
-#: only pays when the second worker gets a core of its own.
+#: Idle cores needed to compile side by side (:func:`_idle_cores`): the workers repeat some
+#: work (imports, the small shared kernels, about 10 s of CPU in all), which only pays when
+#: the second worker gets a core of its own.
 _SIDE_BY_SIDE_IDLE = 1.5
 
 
-def _idle_cores() -> float:
-    """Cores minus the 1-minute load average (cores alone where the load is unknown)."""
+def _cpu_times():
+    """(idle, total) jiffies of all CPUs from /proc/stat (Linux), or None."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [float(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return fields[3] + (fields[4] if len(fields) > 4 else 0.0), sum(fields)
+
+
+def _idle_cores(window: float = 0.25) -> float:
+    """Cores idle now: the idle share of all CPUs over ``window`` s (/proc/stat) times the
+    cores; elsewhere cores minus the 1-minute load average, or the cores alone. (The load
+    average lags by a minute: right after ``pip install`` it still counts the install.)"""
     cores = float(os.cpu_count() or 1)
+    first = _cpu_times()
+    if first is not None:
+        time.sleep(window)
+        second = _cpu_times()
+        if second is not None and second[1] > first[1]:
+            return cores * (second[0] - first[0]) / (second[1] - first[1])
     try:
         return cores - os.getloadavg()[0]
     except (AttributeError, OSError):  # no load average on this platform

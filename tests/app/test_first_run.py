@@ -54,18 +54,42 @@ def test_notice_comes_before_compiling(monkeypatch):
     assert "not included in the solve times" in stream.getvalue()
 
 
-@pytest.mark.parametrize("cores, load", [(1, 0.0), (2, 1.0), (None, 0.0)])
-def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, load):
+@pytest.mark.parametrize("cores, idle", [(1, 1.0), (2, 0.5), (None, 1.0)])
+def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, idle):
     """One core, or two with one of them busy: the workers would not run side by side."""
     seen = []
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
     monkeypatch.setattr(warmup.os, "cpu_count", lambda: cores)
-    monkeypatch.setattr(warmup.os, "getloadavg", lambda: (load, load, load))
+    jiffies = iter([(0.0, 0.0), (100.0 * idle / (cores or 1), 100.0)])
+    monkeypatch.setattr(warmup, "_cpu_times", lambda: next(jiffies))
     monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: seen.append("workers"))
     monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append("here"))
     warmup.warm_up(io.StringIO())
     assert seen == ["here"]
+
+
+def test_idle_cores_reads_the_machine():
+    """Between 0 and the cores; a busy loop in a thread takes about a core away."""
+    import threading
+
+    cores = os.cpu_count() or 1
+    idle = warmup._idle_cores(0.2)
+    assert 0.0 <= idle <= cores + 1e-9
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            pass
+
+    t = threading.Thread(target=spin)
+    t.start()
+    try:
+        busy = warmup._idle_cores(0.3)
+    finally:
+        stop.set()
+        t.join()
+    assert busy <= cores - 0.5
 
 
 def test_failed_or_slow_workers_report_false():
