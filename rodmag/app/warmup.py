@@ -138,14 +138,23 @@ def _tiny_solve() -> None:
 
 
 def _compile_elements() -> None:
-    """The 3D kernels (the element kernel and the positions-only one), with the argument
-    types a solve passes them."""
-    import rodmag as rm
+    """The 3D kernels (the element kernel and the positions-only one), called as a System
+    calls them (the same argument types) but without building one: the System's own kernels
+    are the other worker's, so this, the longer part, repeats none of them."""
+    import numpy as np
 
-    system = rm.System(*_tiny_cantilever(False))
-    state = system.initial_state()
-    system._element_terms(state, 1.0)
-    system.position_terms(state, 1.0)
+    from rodmag.element import evaluate_elements, evaluate_positions
+
+    network, field = _tiny_cantilever(False)
+    el = network._shared_element_arrays("continuum")
+    n_el = el.connectivity.shape[0]
+    x = network.reference_positions.copy()  # System.initial_state
+    R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
+    B, dB, d2B = field.evaluate(np.zeros((1, 3)))
+    evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
+                      np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
+                      strains=np.empty((n_el, 6)), ke_dofs=np.arange(12))
+    evaluate_positions(el, x, R, B[0], 1.0)
 
 
 def _compile_planar() -> None:
