@@ -103,6 +103,17 @@ def _planar_motion(e, conn, x, R, Da, Db):
 
 
 @nb.njit(cache=True)
+def _congruence(q00, q01, q10, q11, k00, k01, k11):
+    """(w00, w01, w11) of the symmetric W = Q K Q^T, Q = [[q00, q01], [q10, q11]] and
+    K = [[k00, k01], [k01, k11]]: a local 2 x 2 stiffness in global coordinates."""
+    t00 = q00 * k00 + q01 * k01
+    t01 = q00 * k01 + q01 * k11
+    t10 = q10 * k00 + q11 * k01
+    t11 = q10 * k01 + q11 * k11
+    return t00 * q00 + t01 * q01, t00 * q10 + t01 * q11, t10 * q10 + t11 * q11
+
+
+@nb.njit(cache=True)
 def _planar_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment,
                   Bx, By, lam, fe, ke, energy, strains):
     """Elements start..stop-1 of a planar state (module docstring): fe[e] (6,), ke[e]
@@ -194,13 +205,7 @@ def _planar_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, a
         fe[e, 4] = gw1
         fe[e, 5] = gb
         # Hessian: H_ww = Q F_yy Q^T
-        t00 = q00 * k00 + q01 * k01
-        t01 = q00 * k01 + q01 * k11
-        t10 = q10 * k00 + q11 * k01
-        t11 = q10 * k01 + q11 * k11
-        w00 = t00 * q00 + t01 * q01
-        w01 = t00 * q10 + t01 * q11
-        w11 = t10 * q10 + t11 * q11
+        w00, w01, w11 = _congruence(q00, q01, q10, q11, k00, k01, k11)
         # H_wa = s Q (P F_y - F_yy P y - F_yphi), H_wb = s Q F_yphi
         kp0 = k00 * py0 + k01 * py1
         kp1 = k01 * py0 + k11 * py1
@@ -317,13 +322,7 @@ def _planar_position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_
         k00 = d0 * c * c + d1 * h * h  # A^T D A
         k01 = c * h * (d0 - d1)
         k11 = d0 * h * h + d1 * c * c
-        t00 = q00 * k00 + q01 * k01
-        t01 = q00 * k01 + q01 * k11
-        t10 = q10 * k00 + q11 * k01
-        t11 = q10 * k01 + q11 * k11
-        w00 = t00 * q00 + t01 * q01
-        w01 = t00 * q10 + t01 * q11
-        w11 = t10 * q10 + t11 * q11
+        w00, w01, w11 = _congruence(q00, q01, q10, q11, k00, k01, k11)
         for i in range(2):
             for j in range(2):
                 w = w00 if i + j == 0 else w11 if i + j == 2 else w01
