@@ -201,6 +201,8 @@ def _idle_cores(window: float = 0.25) -> float:
 PARTS = {"elements": _compile_elements, "planar": _compile_planar}
 #: Seconds a compile worker may take before it is stopped (this process then compiles).
 PART_TIMEOUT = 600.0
+#: A side-by-side compile that fails sooner than this (s) is tried a second time.
+_QUICK_FAILURE = 10.0
 
 
 def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> bool:
@@ -254,7 +256,11 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
         say("compiling kernels (first run only) ...")
     t0 = time.perf_counter()
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
-        _compile_side_by_side()  # what a worker missed is compiled by the tiny solve
+        t1 = time.perf_counter()
+        # workers started right after a fresh ``pip install`` were seen to exit within a few
+        # seconds (3 of 6 first runs here, cause not found): a quick failure is tried once more
+        if not _compile_side_by_side() and time.perf_counter() - t1 < _QUICK_FAILURE:
+            _compile_side_by_side()  # what a worker missed is compiled by the tiny solve
     _tiny_solve()
     spent = time.perf_counter() - t0
     if state.cold:
