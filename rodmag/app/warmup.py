@@ -258,7 +258,8 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
         t1 = time.perf_counter()
         # workers started right after a fresh ``pip install`` were seen to exit within a few
-        # seconds (3 of 6 first runs here, cause not found): a quick failure is tried once more
+        # seconds (the three first runs started at once after an install here; cause not
+        # found): a quick failure is tried once more
         if not _compile_side_by_side() and time.perf_counter() - t1 < _QUICK_FAILURE:
             _compile_side_by_side()  # what a worker missed is compiled by the tiny solve
     _tiny_solve()
