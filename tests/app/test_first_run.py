@@ -45,7 +45,7 @@ def test_notice_comes_before_compiling(monkeypatch):
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
     monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
     monkeypatch.setattr(warmup, "_compile_side_by_side",
-                        lambda: seen.append(("workers", stream.getvalue())))
+                        lambda: seen.append(("workers", stream.getvalue())) or True)
     monkeypatch.setattr(warmup, "_tiny_solve",
                         lambda: seen.append(("here", stream.getvalue())))
     warmup.warm_up(stream)
