@@ -114,6 +114,19 @@ def _congruence(q00, q01, q10, q11, k00, k01, k11):
 
 
 @nb.njit(cache=True)
+def _store_ww(k, e, b, w00, w01, w11):
+    """k[e] position blocks [[W, -W], [-W, W]] (W = [[w00, w01], [w01, w11]]), x_a at rows
+    and columns 0, 1 and x_b at b, b + 1: the position part of both planar kernels."""
+    for i in range(2):
+        for j in range(2):
+            w = w00 if i + j == 0 else w11 if i + j == 2 else w01
+            k[e, i, j] = w
+            k[e, b + i, b + j] = w
+            k[e, i, b + j] = -w
+            k[e, b + i, j] = -w
+
+
+@nb.njit(cache=True)
 def _planar_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment,
                   Bx, By, lam, fe, ke, energy, strains):
     """Elements start..stop-1 of a planar state (module docstring): fe[e] (6,), ke[e]
@@ -220,22 +233,7 @@ def _planar_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, a
         hab = -(ypp + fpp)
         haa = (py0 * kp0 + py1 * kp1 + 2.0 * ypp - (fy0 * y0 + fy1 * y1)
                - (fb0 * be0 + fb1 * be1) + fpp)
-        ke[e, 0, 0] = w00
-        ke[e, 0, 1] = w01
-        ke[e, 1, 0] = w01
-        ke[e, 1, 1] = w11
-        ke[e, 3, 3] = w00
-        ke[e, 3, 4] = w01
-        ke[e, 4, 3] = w01
-        ke[e, 4, 4] = w11
-        ke[e, 0, 3] = -w00
-        ke[e, 0, 4] = -w01
-        ke[e, 1, 3] = -w01
-        ke[e, 1, 4] = -w11
-        ke[e, 3, 0] = -w00
-        ke[e, 4, 0] = -w01
-        ke[e, 3, 1] = -w01
-        ke[e, 4, 1] = -w11
+        _store_ww(ke, e, 3, w00, w01, w11)
         ke[e, 0, 2] = -wa0
         ke[e, 1, 2] = -wa1
         ke[e, 3, 2] = wa0
@@ -323,13 +321,7 @@ def _planar_position_range(start, stop, conn, x, R, Da, Db, L0, rho0, CN, axial_
         k01 = c * h * (d0 - d1)
         k11 = d0 * h * h + d1 * c * c
         w00, w01, w11 = _congruence(q00, q01, q10, q11, k00, k01, k11)
-        for i in range(2):
-            for j in range(2):
-                w = w00 if i + j == 0 else w11 if i + j == 2 else w01
-                kp[e, i, j] = w
-                kp[e, 2 + i, 2 + j] = w
-                kp[e, i, 2 + j] = -w
-                kp[e, 2 + i, j] = -w
+        _store_ww(kp, e, 2, w00, w01, w11)
 
 
 @nb.njit(cache=True, parallel=True)

@@ -510,28 +510,26 @@ class System:
         planar model (``planar`` None: :attr:`planar`) is evaluated by the planar kernel:
         the residuals are then (n_el, 6) on the local DOFs ``PLANAR_LOCAL_DOFS`` (their
         global DOFs in ``_fe_dofs``, as after every call)."""
+        parallel = self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS
         if not full and (self._planar if planar is None else planar and self._planar):
-            self._last_lam = float(lam)
-            self._last_x = state.x
-            evaluate_planar(self.elements, state.x, state.R, self._uniform_field[0], lam,
-                            self._fe_planar, self._ke, self._energy, self._strains,
-                            parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS)
-            self._last_ke = (self._ke, self._ke_dofs)
-            self._fe_dofs = self._edofs_planar
-            return self._fe_planar, self._ke, self._energy
-        if full and self._ke_full is None:
-            self._ke_full = np.empty((self._fe.shape[0], 12, 12))
-        ke, ke_dofs = (self._ke_full, None) if full else (self._ke, self._ke_dofs)
-        B, dB, d2B = self._field_rows(state)
+            fe, ke, ke_dofs, fe_dofs = (self._fe_planar, self._ke, self._ke_dofs,
+                                        self._edofs_planar)
+            evaluate_planar(self.elements, state.x, state.R, self._uniform_field[0], lam, fe,
+                            ke, self._energy, self._strains, parallel=parallel)
+        else:
+            if full and self._ke_full is None:
+                self._ke_full = np.empty((self._fe.shape[0], 12, 12))
+            ke, ke_dofs = (self._ke_full, None) if full else (self._ke, self._ke_dofs)
+            fe, fe_dofs = self._fe, self.edofs
+            B, dB, d2B = self._field_rows(state)
+            evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, fe, ke,
+                              self._energy, parallel=parallel, strains=self._strains,
+                              ke_dofs=ke_dofs)
         self._last_lam = float(lam)
         self._last_x = state.x
-        evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, self._fe, ke,
-                          self._energy,
-                          parallel=self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS,
-                          strains=self._strains, ke_dofs=ke_dofs)
         self._last_ke = (ke, ke_dofs)
-        self._fe_dofs = self.edofs
-        return self._fe, ke, self._energy
+        self._fe_dofs = fe_dofs
+        return fe, ke, self._energy
 
     def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
         """r - lam F in place (F the dead nodal loads; nothing to do without loads)."""
