@@ -201,15 +201,17 @@ def _idle_cores(window: float = 0.25) -> float:
 PARTS = {"elements": _compile_elements, "planar": _compile_planar}
 #: Seconds a compile worker may take before it is stopped (this process then compiles).
 PART_TIMEOUT = 600.0
-#: A side-by-side compile that fails sooner than this (s) is tried a second time.
-_QUICK_FAILURE = 10.0
 
 
 def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> bool:
     """Run each of ``parts`` in a worker process at once; True when all of them succeeded.
 
-    The workers find this package the way this process did (its parent folder first on
-    PYTHONPATH) and share its numba cache (the environment is passed on unchanged)."""
+    The workers import this very package: they run in its parent folder, which ``-m`` puts
+    first on ``sys.path``, and which also leads their PYTHONPATH. (Run from the caller's
+    folder, ``-m`` would import whatever ``rodmag`` lies there first: in a source checkout
+    after ``pip install .``, the checkout's copy, whose numba cache is another folder, so
+    the workers' compile was lost; in any other folder, foreign code.) They share this
+    process's numba cache (the environment is passed on unchanged)."""
     import rodmag
 
     env = dict(os.environ)
@@ -220,7 +222,7 @@ def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> 
     try:
         for part in parts:
             procs.append(subprocess.Popen(
-                [sys.executable, "-m", "rodmag.app.warmup", part], env=env,
+                [sys.executable, "-m", "rodmag.app.warmup", part], env=env, cwd=root,
                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL))
         deadline = time.monotonic() + timeout
@@ -256,12 +258,7 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
         say("compiling kernels (first run only) ...")
     t0 = time.perf_counter()
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
-        t1 = time.perf_counter()
-        # workers started right after a fresh ``pip install`` were seen to exit within a few
-        # seconds (the three first runs started at once after an install here; cause not
-        # found): a quick failure is tried once more
-        if not _compile_side_by_side() and time.perf_counter() - t1 < _QUICK_FAILURE:
-            _compile_side_by_side()  # what a worker missed is compiled by the tiny solve
+        _compile_side_by_side()  # what a failed worker missed, the tiny solves compile here
     _tiny_solve()
     spent = time.perf_counter() - t0
     if state.cold:

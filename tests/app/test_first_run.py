@@ -69,25 +69,19 @@ def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, idle):
     assert seen == ["here"]
 
 
-@pytest.mark.parametrize("outcomes, seconds, calls", [
-    ([False, True], 0.0, 2),   # a quick failure is tried once more
-    ([False, False], 0.0, 2),  # ... once only
-    ([True], 0.0, 1),
-    ([False], 60.0, 1),        # a slow failure is not retried: the process compiles
-])
-def test_a_quick_worker_failure_is_tried_once_more(monkeypatch, outcomes, seconds, calls):
-    seen = []
-    results = iter(outcomes)
-    clock = iter([0.0, 0.0, seconds, seconds, seconds, seconds, seconds])
-    states = iter([COLD, WARM])
-    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
-    monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
-    monkeypatch.setattr(warmup, "_compile_side_by_side",
-                        lambda: seen.append("workers") or next(results))
-    monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append("here"))
-    monkeypatch.setattr(warmup.time, "perf_counter", lambda: next(clock))
-    warmup.warm_up(io.StringIO())
-    assert seen == ["workers"] * calls + ["here"]
+def test_workers_import_this_package_not_the_callers_folder(tmp_path, monkeypatch):
+    """A compile worker started from a folder holding another ``rodmag`` (a source checkout
+    after ``pip install .``, or anything else) imports this package, not that one: ``-m``
+    would put the caller's folder first on sys.path, and the workers' compile went into the
+    other copy's cache (or ran foreign code)."""
+    marker = tmp_path / "foreign-code-ran"
+    (tmp_path / "rodmag").mkdir()
+    (tmp_path / "rodmag" / "__init__.py").write_text(
+        f"open({str(marker)!r}, 'w').close()\nraise SystemExit(7)\n")
+    monkeypatch.chdir(tmp_path)
+    # an unknown part: this package's worker exits with its usage message (False)
+    assert warmup._compile_side_by_side(("no-such-part",)) is False
+    assert not marker.exists()
 
 
 def test_idle_cores_reads_the_machine():
