@@ -32,7 +32,7 @@ def test_a_failing_study_is_a_finding(tmp_path, monkeypatch):
     def boom(rep, quick):
         raise RuntimeError("the study broke")
 
-    for name in ("_s7_section", "_convergence_section", "_unit_cell_section", "_paper_section"):
+    for _, name in report.SECTIONS:
         monkeypatch.setattr(report, name, boom if name == "_s7_section" else
                             (lambda rep, quick: rep.add("ok", "")))
     result = run_validation(tmp_path, quick=True)
@@ -53,6 +53,9 @@ def test_quick_report(tmp_path):
                     "## Differences over 5 % and why"):
         assert heading in text, heading
     assert "FAILED" not in text
+    # the quick unit-cell continuum (three separate coarse meshes) converges monotonically
+    row = next(line for line in text.splitlines() if line.startswith("| unit-cell continuum"))
+    assert "| monotone, order" in row, row
     assert "| B (mT) | quantity | rod (continuum-consistent) | continuum FEM |" in text
     assert "rodmag" in text and "git" in text
     html = (tmp_path / "report.html").read_text()

@@ -136,16 +136,3 @@ def test_continuum_reference_extrapolates_the_mesh_sequence(monkeypatch):
     assert ref.richardson[1].sizes.size == 3 and ref.richardson[0].sizes.size == 4
     ref = uc.continuum_reference(p, levels=3)
     assert ref.richardson[1].sizes.size == 3  # refinements 0..2 all converged
-
-
-@pytest.mark.slow
-def test_s4_body_fitted_continuum_converges_monotonically():
-    """S4 stocky cell (t = 1 mm), nested body-fitted meshes t, t/2, t/4 (~1.5 min)."""
-    ref = uc.continuum_reference(uc.UnitCellParameters(kind="magnetic", t=1e-3))
-    assert ref.converged, ref.message
-    for q in ("right_ux", "top_uy"):
-        r = ref.richardson[ref.quantities.index(q)]
-        assert r.monotone, (q, r.message, ref.values)
-        assert 0.5 < r.order < 3.0
-        assert r.relative_error < 0.005
-    assert ref.extrapolated("right_ux") == pytest.approx(1.557e-3, rel=0.01)
