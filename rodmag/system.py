@@ -85,6 +85,15 @@ def _resultants_squared(strains, CN, CM, rho0, psi0, L0, length):
     return s, positive
 
 
+def _stored(v: np.ndarray) -> np.ndarray:
+    """``v`` (n,) float, or, when all of it is zero, a read-only zero view of its shape.
+
+    A field-driven lattice has no prescribed values, tie offsets or nodal loads: three
+    n_dofs vectors of zeros (27 MB each at 100 x 100) that are read, never written, are
+    then not stored (``np.broadcast_to``: no memory, the same values)."""
+    return v if v.any() else np.broadcast_to(np.zeros(1), v.shape)
+
+
 def _rigid_modes(d: np.ndarray) -> np.ndarray:
     """(m, 6, 6) float: the six rigid-body modes (last axis: 3 translations, 3 rotations
     about the centre) at m nodes offset d (m, 3) m from the centre; axis 1 the node's DOFs."""
@@ -203,10 +212,14 @@ class System:
         rep = (6 * master[:, None] + np.arange(6)[None, :]).ravel()
         self.constrained = fixed.ravel()[rep]
         # lambda-driven motion per unit load factor: prescribed values, and tie offsets
-        self.prescribed_values = values.ravel()[rep]
-        motion = self.prescribed_values.copy()
+        prescribed = values.ravel()[rep]
+        motion = prescribed.copy()
         motion.reshape(-1, 6)[:, :3] += offset
-        self.motion = motion
+        #: (n_dofs,) float: the prescribed values and the lambda-driven motion per unit load
+        #: factor, and (below) the dead nodal loads; read-only zero views when all zero
+        self.prescribed_values = _stored(prescribed)
+        self.motion = _stored(motion)
+        del prescribed, motion
         self._tie_offset = offset
         independent = (rep == np.arange(self.n_dofs)) & ~self.constrained
         self.free = np.flatnonzero(independent)
@@ -219,7 +232,7 @@ class System:
         #: the DOFs with a free index, and that index (``reduce``, ``expand``)
         self._kept = np.flatnonzero(self.free_map >= 0)
         self._kept_map = self.free_map[self._kept]
-        self.loads = network.load_array().ravel()
+        self.loads = _stored(network.load_array().ravel())
         self._loaded = bool(self.loads.any())
         #: (n_free, n_free) csr per unit load factor: -1/2 skew(M) on the rotation block of
         #: every node with an applied moment M (module docstring), or None without moments
@@ -652,7 +665,7 @@ class System:
         r1 = scatter_vector(self.edofs, fe1.copy(), self.n_dofs)
         fe0, _, _ = self.element_terms(state, 0.0)
         r0 = scatter_vector(self.edofs, fe0, self.n_dofs)
-        d = r1 - r0 - self.loads
+        d = r1 - r0 - self.loads if self._loaded else r1 - r0
         if self.motion.any():
             _, ke, _ = self.element_terms(state, lam)
             fe = np.einsum("eij,ej->ei", ke, self.motion[self.edofs])

@@ -129,3 +129,27 @@ def test_rigid_body_check_of_large_components(case):
     else:
         with pytest.raises(rm.RigidBodyModeError, match=f"{free_modes} unconstrained"):
             System(net)
+
+
+def test_all_zero_motion_and_loads_are_not_stored():
+    """A field-driven model stores no n_dofs vectors of zeros (prescribed values, motion,
+    loads are read-only zero views); a prescribed motion and a load are stored as given."""
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    sec = rm.Section(area=1e-6, I2=1e-13, I3=1e-13, J=2e-13)
+    c = rm.cantilever(1e-2, sec, mat, elements=4, magnetization=[1e5, 0, 0])
+    field = rm.UniformField([0.0, 0.01, 0.0])
+    s = System(c.network, field)
+    for v in (s.prescribed_values, s.motion, s.loads):
+        assert v.shape == (s.n_dofs,) and v.strides == (0,) and not v.flags.writeable
+        assert not v.any()
+    free = rm.solve(c.network, field)
+    c.network.prescribe(c.tip, "y", 1e-4)
+    c.network.add_force(c.tip, force=[1e-6, 0.0, 0.0])
+    s = System(c.network, field)
+    for v in (s.prescribed_values, s.motion, s.loads):
+        assert v.strides == (8,) and v.any()
+    assert s.motion[6 * c.tip + 1] == 1e-4 and s.loads[6 * c.tip] == 1e-6
+    moved = rm.solve(c.network, field)
+    assert free.converged and moved.converged
+    assert moved.position(c.tip)[1] == pytest.approx(c.network.reference_positions[c.tip, 1]
+                                                     + 1e-4, abs=1e-12)
