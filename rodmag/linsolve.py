@@ -1002,6 +1002,17 @@ class _Symbolic:
                                                                         self.indices)
 
 
+def _backward_ok(K, Knorm: float, x, b, r):
+    """The backward-error check of a solve of the CSR K (float64 data): r = b - K x (all
+    (n,) float, contiguous; r is overwritten); True when |r| <= _BACKWARD_TOL (Knorm |x| +
+    |b|) (inf norms, Knorm = |K|), False when not, None when r is not finite."""
+    err, xmax = _residual(K.indptr, K.indices, K.data, x, b, r)
+    if not np.isfinite(err):
+        return None
+    bn = float(np.abs(b).max()) if b.size else 0.0
+    return bool(err <= _BACKWARD_TOL * (Knorm * xmax + bn))
+
+
 class LDLFactor:
     """L D L^T of a symmetric tangent (see the module docstring). ``solve(b)`` for (n,) or
     (n, k) b; ``negative_pivots`` = number of negative eigenvalues of K (its inertia).
@@ -1053,16 +1064,6 @@ class LDLFactor:
             X[:, j] = self._apply1(np.ascontiguousarray(B[:, j]), out)
         return X
 
-    def _backward_ok(self, x, b, r):
-        """r = b - K x; True when |r| <= _BACKWARD_TOL (|K| |x| + |b|) (inf norms), False
-        when not, None when r is not finite."""
-        K = self.K
-        err, xmax = _residual(K.indptr, K.indices, K.data, x, b, r)
-        if not np.isfinite(err):
-            return None
-        bn = float(np.abs(b).max()) if b.size else 0.0
-        return bool(err <= _BACKWARD_TOL * (self._Knorm * xmax + bn))
-
     def solve(self, b):
         """x (n,) or (n, k) with K x = b. Each column's backward error is checked; one
         refinement step if it is too large, then SuperLU (``_BACKWARD_TOL``)."""
@@ -1076,11 +1077,11 @@ class LDLFactor:
         for j in range(k):
             bj = np.ascontiguousarray(B[:, j])  # no copy for one column
             self._apply1(bj, x)
-            ok = self._backward_ok(x, bj, r)
+            ok = _backward_ok(self.K, self._Knorm, x, bj, r)
             if ok is False:  # one refinement step
                 dx = self._apply1(r, np.empty(n) if dx is None else dx)
                 x += dx
-                ok = self._backward_ok(x, bj, r)
+                ok = _backward_ok(self.K, self._Knorm, x, bj, r)
             if not ok:
                 x[:] = np.asarray(self._superlu().solve(bj)).reshape(n)
             if k > 1:
@@ -1191,7 +1192,7 @@ class _CheckedLU:
     SuperLU's (the inertia of :func:`negative_pivots`)."""
 
     def __init__(self, K, lu):
-        self.K = sp.csr_matrix(K)
+        self.K = sp.csr_matrix(K, dtype=float)
         self._lu = lu
         self.shape = K.shape
         self.perm_r, self.perm_c, self.U = lu.perm_r, lu.perm_c, lu.U
@@ -1203,10 +1204,9 @@ class _CheckedLU:
         b = np.asarray(b, dtype=float)
         x = np.asarray(self._lu.solve(b))
         B, X = b.reshape(b.shape[0], -1), x.reshape(b.shape[0], -1)
-        err = np.abs(B - self.K @ X).max(axis=0) if B.size else np.zeros(B.shape[1])
-        scale = self._Knorm * np.abs(X).max(axis=0, initial=0.0) + np.abs(B).max(
-            axis=0, initial=0.0)
-        if np.all(np.isfinite(err)) and np.all(err <= _BACKWARD_TOL * scale):
+        r = np.empty(B.shape[0])
+        if all(_backward_ok(self.K, self._Knorm, np.ascontiguousarray(X[:, j]),
+                            np.ascontiguousarray(B[:, j]), r) for j in range(B.shape[1])):
             return x
         if self._pivoted is None:
             self._pivoted = _ScaledLU(self.K)
