@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._compile_clock import compile_time_apart
 from ._linalg import vector_norm as _norm
 from .fields import Field
 from .linsolve import factorize, lowest_eigenvalue, tangent_inertia
@@ -81,6 +82,10 @@ class PathResult:
         out before ``max_load_factor``; the path then holds the last converged point.
     message : str
     wall_time : float, s
+        Without ``compile_time``.
+    compile_time : float, s
+        Time numba spent compiling kernels during the call (their first use on this
+        machine), not part of ``wall_time``.
     """
 
     system: System
@@ -95,6 +100,7 @@ class PathResult:
     converged: bool
     message: str
     wall_time: float = 0.0
+    compile_time: float = 0.0
 
     def displacement(self, node: int) -> np.ndarray:
         """(n_points, 3) m, displacement history of a node."""
@@ -112,6 +118,7 @@ class PathResult:
         return self.critical_points[0].load_factor if self.critical_points else None
 
 
+@compile_time_apart
 def follow_path(
     network: Network,
     field: Field | None = None,

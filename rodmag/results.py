@@ -60,6 +60,11 @@ class SolveResult:
     steps : list of StepRecord
         Every attempted increment, failed ones included.
     wall_time : float, s
+        The solve's wall-clock time, without ``compile_time``.
+    compile_time : float, s
+        Time numba spent compiling kernels during the solve (a kernel's first use on this
+        machine, e.g. the parallel or supernodal paths of a first large problem after a
+        small warm-up); 0 once they are cached. Not part of ``wall_time``.
     history : list of (load_factor, positions, rotations)
         Converged increments, when solved with ``history=True``.
     milestones : list of (load_factor, positions, rotations)
@@ -79,6 +84,7 @@ class SolveResult:
     history: list = field(default_factory=list)
     milestones: list = field(default_factory=list)
     warnings: tuple = ()
+    compile_time: float = 0.0
 
     # ---------------------------------------------------------------- status
     @property
@@ -302,7 +308,9 @@ class SolveResult:
             f"  network: {net.n_nodes} nodes, {len(net.rods)} rods, {net.n_elements} "
             f"elements; magnetic model {self.system.magnetic_model!r}",
             f"  solver: {good} of {steps} increments converged, {self.total_iterations} "
-            f"Newton iterations, {self.wall_time:.3g} s",
+            f"Newton iterations, {self.wall_time:.3g} s"
+            + (f" (and {self.compile_time:.3g} s compiling kernels, first use)"
+               if self.compile_time > 0.0 else ""),
             f"  message: {self.message}",
         ]
         if self.warnings:

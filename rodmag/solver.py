@@ -59,6 +59,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._compile_clock import compile_time_apart
 from ._linalg import vector_norm as _norm
 from ._memory import BYTES_PER_INCREMENT, check_memory
 from .assembly import scatter_vector
@@ -307,6 +308,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
                    f"{options.rtol * fscale + options.atol + system.roundoff_force:.3e})")
 
 
+@compile_time_apart
 def solve(
     network: Network,
     field: Field | None = None,

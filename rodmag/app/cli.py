@@ -177,6 +177,9 @@ def _cmd_solve(args) -> int:
             if key == "wall_time":  # the solve only: kernels were loaded before (warm_up)
                 value = f"{value:.3g} s (solve only; compilation excluded)"
             print(f"{key}: {value}")
+    if status.get("compile_time", 0.0) > 0.0:  # kernels the warm-up's small solve never ran
+        print(f"compile_time: {status['compile_time']:.3g} s (kernels used for the first "
+              "time on this machine, compiled during the solve and cached; not in wall_time)")
     definitions = summary.get("definitions", {})
     for key, value in summary.get("final", {}).items():
         if isinstance(value, float):  # the unit ends each definition ("..., m"; "-": none)

@@ -60,6 +60,25 @@ def test_solve_command(tmp_path, capsys):
     for key, value in summary["final"].items():
         if isinstance(value, float):
             assert summary["definitions"][key].rpartition(", ")[2], key
+    # kernels were warm: no compile time, and none printed
+    assert summary["status"]["compile_time"] == 0.0 and "compile_time" not in lines
+
+
+def test_solve_command_prints_compile_time_apart(tmp_path, capsys, monkeypatch):
+    """Kernels compiled during the solve itself (a path the warm-up never ran) are reported
+    on their own line, apart from the solve's wall time."""
+    real = cli.run_case
+
+    def compiled(*a, **k):
+        summary = real(*a, **k)
+        summary["status"]["compile_time"] = 4.5
+        return summary
+
+    monkeypatch.setattr(cli, "run_case", compiled)
+    assert cli.main(["solve", str(_small_case(tmp_path)), "--out", str(tmp_path / "o")]) == 0
+    printed = capsys.readouterr().out
+    line = next(x for x in printed.splitlines() if x.startswith("compile_time:"))
+    assert line.startswith("compile_time: 4.5 s") and "not in wall_time" in line
 
 
 def test_solve_not_converged_exits_1(tmp_path):
