@@ -22,7 +22,9 @@ How "cold" is decided (simple and checkable): every cached numba dispatcher of t
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
 beside the source in ``__pycache__`` or under ``NUMBA_CACHE_DIR``). The cache is *cold* when
 no engine kernel has an index, or when an index is older than its source file (numba would
-recompile it). Kernels a plain solve never uses have no index and are not counted.
+recompile it). Kernels a plain solve never uses have no index and are not counted; a stale
+index is deleted when warming up, so that a kernel the warm-up does not run (after an
+upgrade, say) does not leave the cache looking cold for ever.
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ class CacheState:
     stale : how many have an index older than their source file.
     folder : the cache folder (of the first kernel), or None.
     jit_disabled : ``NUMBA_DISABLE_JIT`` is set: nothing compiles.
+    stale_files : the stale index files.
     """
 
     kernels: int
@@ -70,6 +73,7 @@ class CacheState:
     stale: int
     folder: Path | None
     jit_disabled: bool = False
+    stale_files: tuple = ()
 
     @property
     def cold(self) -> bool:
@@ -98,7 +102,8 @@ def kernel_cache_state() -> CacheState:
     """Inspect numba's cache for the engine kernels (no compilation; see the docstring)."""
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return CacheState(0, 0, 0, None, jit_disabled=True)
-    kernels = indexed = stale = 0
+    kernels = indexed = 0
+    stale = []
     folder = None
     for mod, disp in _dispatchers():
         kernels += 1
@@ -110,10 +115,21 @@ def kernel_cache_state() -> CacheState:
         if not index.exists():
             continue
         if index.stat().st_mtime < Path(mod.__file__).stat().st_mtime:
-            stale += 1
+            stale.append(index)
         else:
             indexed += 1
-    return CacheState(kernels, indexed, stale, folder)
+    return CacheState(kernels, indexed, len(stale), folder, stale_files=tuple(stale))
+
+
+def _forget_stale(state: CacheState) -> None:
+    """Delete the stale index files (kernels of an older source, say after an upgrade:
+    numba would recompile them anyway). A kernel the warm-up does not run would otherwise
+    keep its stale index, and every later run would find the cache cold again."""
+    for index in state.stale_files:
+        try:
+            index.unlink()
+        except OSError:  # not ours to delete, or gone: the check after warming says so
+            pass
 
 
 def _tiny_cantilever(planar: bool):
@@ -256,6 +272,7 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     say = (lambda text: None) if quiet else (lambda text: print(text, file=stream, flush=True))
     if state.cold:
         say("compiling kernels (first run only) ...")
+        _forget_stale(state)
     t0 = time.perf_counter()
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
         _compile_side_by_side()  # what a failed worker missed, the tiny solves compile here

@@ -29,6 +29,40 @@ def test_cold_when_stale_or_empty():
     assert not warmup.CacheState(5, 0, 0, None, jit_disabled=True).cold
 
 
+def test_a_stale_index_is_deleted_so_the_next_run_is_warm(tmp_path, monkeypatch):
+    """An index older than its source (an upgrade) makes the cache cold; warming deletes it,
+    so a kernel the warm-up never runs does not make every later run cold again (and the
+    cache is not said to be unwritable)."""
+    import time
+    from types import SimpleNamespace
+
+    source, used, unused = (tmp_path / "kernels.py", tmp_path / "used.nbi",
+                            tmp_path / "unused.nbi")
+    for f in (used, unused):
+        f.write_text("index")
+    old = time.time() - 100.0
+    for f in (used, unused):
+        os.utime(f, (old, old))
+    source.write_text("# newer than both indexes")
+    mod = SimpleNamespace(__file__=str(source))
+
+    def disp(index):
+        return SimpleNamespace(_cache=SimpleNamespace(
+            _cache_file=SimpleNamespace(_index_path=str(index))))
+
+    monkeypatch.setattr(warmup, "_dispatchers", lambda: iter([(mod, disp(used)),
+                                                              (mod, disp(unused))]))
+    state = warmup.kernel_cache_state()
+    assert state.cold and state.stale == 2 and set(state.stale_files) == {used, unused}
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 0.0)
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda: used.write_text("recompiled"))
+    stream = io.StringIO()
+    warmup.warm_up(stream)
+    assert not unused.exists() and used.exists()
+    assert "could not be written" not in stream.getvalue()
+    assert not warmup.kernel_cache_state().cold  # the next run is silent
+
+
 def test_empty_cache_folder_is_cold(tmp_path):
     """Only inspects (no compilation): a fresh NUMBA_CACHE_DIR holds no index."""
     code = "from rodmag.app.warmup import kernel_cache_state as k; print(k().cold)"
