@@ -5,9 +5,13 @@ the cache afterwards). :func:`rodmag.app.warmup.warm_up` compiles what a small s
 before anything is timed, but a larger problem also runs kernels a small one never does
 (the parallel element kernels from ``system.PARALLEL_MIN_ELEMENTS`` elements, the
 supernodal factorisation): their first use would otherwise be counted as solve time.
-:class:`CompileClock` listens to numba's ``numba:compile`` events (numba's event API,
-``numba.core.event``) for the duration of a ``with`` block, counting only the events of the
-thread that opened it, so solves running in other threads do not mix.
+
+One listener of numba's ``numba:compile`` events (numba's event API, ``numba.core.event``)
+is registered once, at import, and hands each event to the :class:`CompileClock` blocks open
+in the thread that compiles (a thread-local stack): solves in other threads do not mix, and
+no listener is added or removed per solve (numba's listener list has no lock). Time spent
+waiting for numba's compiler lock while another thread compiles is not a compile event of
+this thread and is not counted.
 """
 
 from __future__ import annotations
@@ -20,40 +24,58 @@ from numba.core import event
 
 __all__ = ["CompileClock", "compile_time_apart"]
 
+_OPEN = threading.local()  # .clocks: the CompileClock blocks open in this thread
 
-class CompileClock(event.Listener):
+
+class CompileClock:
     """``with CompileClock() as clock: ...``; ``clock.seconds``: wall time (s) spent in
-    numba compilations started by this thread inside the block (outermost ones only: a
-    kernel compiling its callees is counted once)."""
+    numba compilations made by this thread inside the block (outermost ones only: a kernel
+    compiling its callees is counted once)."""
 
     def __init__(self):
         self.seconds = 0.0
-        self._thread = threading.get_ident()
         self._depth = 0
         self._start = 0.0
 
-    def on_start(self, ev):
-        if threading.get_ident() != self._thread:
-            return
+    def _started(self, now: float) -> None:
         if self._depth == 0:
-            self._start = time.perf_counter()
+            self._start = now
         self._depth += 1
 
-    def on_end(self, ev):
-        if threading.get_ident() != self._thread or self._depth == 0:
+    def _ended(self, now: float) -> None:
+        if self._depth == 0:  # began before the block was opened
             return
         self._depth -= 1
         if self._depth == 0:
-            self.seconds += time.perf_counter() - self._start
+            self.seconds += now - self._start
 
     def __enter__(self):
-        self._thread = threading.get_ident()
-        event.register("numba:compile", self)
+        clocks = getattr(_OPEN, "clocks", None)
+        if clocks is None:
+            clocks = _OPEN.clocks = []
+        clocks.append(self)
         return self
 
     def __exit__(self, *exc):
-        event.unregister("numba:compile", self)
+        _OPEN.clocks.remove(self)
         return False
+
+
+class _Forward(event.Listener):
+    """The one registered listener: compile events to this thread's open clocks."""
+
+    def on_start(self, ev):
+        now = time.perf_counter()
+        for clock in getattr(_OPEN, "clocks", ()):
+            clock._started(now)
+
+    def on_end(self, ev):
+        now = time.perf_counter()
+        for clock in getattr(_OPEN, "clocks", ()):
+            clock._ended(now)
+
+
+event.register("numba:compile", _Forward())
 
 
 def compile_time_apart(solver):

@@ -1196,8 +1196,7 @@ class _CheckedLU:
         self._lu = lu
         self.shape = K.shape
         self.perm_r, self.perm_c, self.U = lu.perm_r, lu.perm_c, lu.U
-        self._Knorm = _max_row_abs_sum(self.K.indptr, np.ascontiguousarray(
-            self.K.data, dtype=float)) if self.K.nnz else 0.0
+        self._Knorm = _max_row_abs_sum(self.K.indptr, self.K.data) if self.K.nnz else 0.0
         self._pivoted = None
 
     def solve(self, b):

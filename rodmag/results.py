@@ -325,4 +325,6 @@ class SolveResult:
         status = "converged" if self.converged else "NOT converged"
         return (f"{status}: load factor {self.load_factor:.4g}, {len(self.iterations)} "
                 f"increments, {self.total_iterations} Newton iterations, "
-                f"{self.wall_time * 1e3:.1f} ms; {self.message}")
+                f"{self.wall_time * 1e3:.1f} ms"
+                + (f" (+ {self.compile_time:.3g} s compiling kernels)"
+                   if self.compile_time > 0.0 else "") + f"; {self.message}")

@@ -34,7 +34,8 @@ max_increments         10000      attempted increments in all (failed ones inclu
 min_step               1e-4       smallest increment, relative to the nominal one
                                   ``(goal - start) / steps``; a cut below it ends the solve
 max_wall_time          None       s; stop (not converged) once the solve has run this long
-                                  (checked between Newton iterations); None: no limit
+                                  (checked between Newton iterations; elapsed time, any
+                                  compilation included); None: no limit
 line_search            True       backtracking on |r| (Armijo, halving)
 max_line_search        8          trial step lengths per iteration
 max_increment_angle    1.0        rad; larger rotation increments are scaled down
@@ -452,8 +453,9 @@ def solve(
         if not converged:
             break
         milestones.append((float(goal), state.x.copy(), state.R.copy()))
+    warnings = strain_warnings(system, state)
     return SolveResult(
         system=system, state=state, load_factor=lam, converged=converged, message=message,
         steps=records, wall_time=time.perf_counter() - t0, history=kept, milestones=milestones,
-        warnings=strain_warnings(system, state),
+        warnings=warnings,
     )

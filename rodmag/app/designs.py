@@ -169,7 +169,7 @@ OUTPUT_UNITS = MappingProxyType({
     "converged": ("", "the solve reached load factor 1"),
     "load_factor": ("", "last converged load factor"),
     "iterations": ("", "Newton iterations over all increments"),
-    "solve_time": ("s", "wall time of the solve"),
+    "solve_time": ("s", "wall time of the solve, numba compilation excluded"),
     "message": ("", "the solver's message"),
     "n_elements": ("", "rod elements of the design"),
 })

@@ -65,7 +65,7 @@ class CacheState:
     stale : how many have an index older than their source file.
     folder : the cache folder (of the first kernel), or None.
     jit_disabled : ``NUMBA_DISABLE_JIT`` is set: nothing compiles.
-    stale_files : the stale index files.
+    stale_files : the stale index files; stale_sources : their kernels' source files.
     """
 
     kernels: int
@@ -74,6 +74,7 @@ class CacheState:
     folder: Path | None
     jit_disabled: bool = False
     stale_files: tuple = ()
+    stale_sources: tuple = ()
 
     @property
     def cold(self) -> bool:
@@ -115,19 +116,23 @@ def kernel_cache_state() -> CacheState:
         if not index.exists():
             continue
         if index.stat().st_mtime < Path(mod.__file__).stat().st_mtime:
-            stale.append(index)
+            stale.append((index, mod.__file__))
         else:
             indexed += 1
-    return CacheState(kernels, indexed, len(stale), folder, stale_files=tuple(stale))
+    return CacheState(kernels, indexed, len(stale), folder,
+                      stale_files=tuple(i for i, _ in stale),
+                      stale_sources=tuple(f for _, f in stale))
 
 
 def _forget_stale(state: CacheState) -> None:
     """Delete the stale index files (kernels of an older source, say after an upgrade:
     numba would recompile them anyway). A kernel the warm-up does not run would otherwise
     keep its stale index, and every later run would find the cache cold again."""
-    for index in state.stale_files:
+    for index, source in zip(state.stale_files, state.stale_sources, strict=True):
         try:
-            index.unlink()
+            # still stale now (another first run may have just rewritten it)
+            if index.stat().st_mtime < Path(source).stat().st_mtime:
+                index.unlink()
         except OSError:  # not ours to delete, or gone: the check after warming says so
             pass
 
@@ -227,13 +232,19 @@ def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> 
     folder, ``-m`` would import whatever ``rodmag`` lies there first: in a source checkout
     after ``pip install .``, the checkout's copy, whose numba cache is another folder, so
     the workers' compile was lost; in any other folder, foreign code.) They share this
-    process's numba cache (the environment is passed on unchanged)."""
+    process's numba cache: the environment is passed on, with a relative
+    ``NUMBA_CACHE_DIR`` and relative PYTHONPATH entries made absolute (from the workers'
+    folder they would name other folders)."""
     import rodmag
 
     env = dict(os.environ)
     root = str(Path(rodmag.__file__).resolve().parents[1])
-    env["PYTHONPATH"] = os.pathsep.join([root] + ([env["PYTHONPATH"]]
-                                                  if env.get("PYTHONPATH") else []))
+    if env.get("NUMBA_CACHE_DIR"):
+        env["NUMBA_CACHE_DIR"] = os.path.abspath(env["NUMBA_CACHE_DIR"])
+    paths = [os.path.abspath(p) if p else os.getcwd()
+             for p in env.get("PYTHONPATH", "").split(os.pathsep)] if env.get("PYTHONPATH") \
+        else []
+    env["PYTHONPATH"] = os.pathsep.join([root] + paths)
     procs = []
     try:
         for part in parts:

@@ -29,6 +29,33 @@ def test_cold_when_stale_or_empty():
     assert not warmup.CacheState(5, 0, 0, None, jit_disabled=True).cold
 
 
+def test_workers_get_absolute_cache_and_path_entries(tmp_path, monkeypatch):
+    """The workers run in another folder: a relative NUMBA_CACHE_DIR or PYTHONPATH entry of
+    the caller is handed to them made absolute (else their compile would go elsewhere)."""
+    seen = []
+
+    class Proc:
+        def __init__(self, args, env, cwd, **kw):
+            seen.append((env, cwd))
+
+        def wait(self, timeout=None):
+            return 0
+
+        def poll(self):
+            return 0
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "relcache")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(["lib", str(tmp_path / "abs")]))
+    monkeypatch.setattr(warmup.subprocess, "Popen", Proc)
+    assert warmup._compile_side_by_side(("elements",)) is True
+    env, cwd = seen[0]
+    assert env["NUMBA_CACHE_DIR"] == str(tmp_path / "relcache")
+    paths = env["PYTHONPATH"].split(os.pathsep)
+    assert paths[0] == cwd != str(tmp_path)  # the package's parent folder leads
+    assert paths[1:] == [str(tmp_path / "lib"), str(tmp_path / "abs")]
+
+
 def test_a_stale_index_is_deleted_so_the_next_run_is_warm(tmp_path, monkeypatch):
     """An index older than its source (an upgrade) makes the cache cold; warming deletes it,
     so a kernel the warm-up never runs does not make every later run cold again (and the

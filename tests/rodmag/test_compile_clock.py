@@ -62,6 +62,7 @@ def test_solve_reports_compile_time_apart_from_wall_time(monkeypatch):
     sec = rm.Section(area=1e-6, I2=1e-13, I3=1e-13, J=2e-13)
     c = rm.cantilever(1e-2, sec, mat, elements=4, magnetization=[1e5, 0, 0])
     field = rm.UniformField([0.0, 0.01, 0.0])
+    rm.solve(c.network, field)  # compiles whatever the cache lacks
     warm = rm.solve(c.network, field)
     assert warm.compile_time == 0.0
     outer = _fresh_kernels()
