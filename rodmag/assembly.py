@@ -26,6 +26,7 @@ attached to it is reused too.
 
 from __future__ import annotations
 
+import copy
 from collections import OrderedDict
 
 import numba as nb
@@ -333,6 +334,7 @@ class Pattern:
         self.local_dofs = _used_local_dofs(edofs, row_map, col_map, self.local_dofs,
                                            checked=True)
         self._ke_positions: dict = {}  # see _positions_in
+        self._template = None  # see matrix
         dofs = np.ascontiguousarray(edofs[:, self.local_dofs])
         m = dofs.shape[1]
         start, inc = _row_incidence(dofs, row_map, self.shape[0])
@@ -467,6 +469,26 @@ class Pattern:
                              f"got shape {ke.shape}")
         data = np.zeros(self.nnz)
         _scatter_matrix(self.rowstart, self.group, self.offsets, self._none, local, ke, data)
-        K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
-        K._rodmag_pattern = self  # rodmag.linsolve keeps the symbolic factorisation here
+        return self.matrix(data)
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        """The CSR matrix of the pattern with values ``data`` (nnz,) float, not copied.
+
+        A shallow copy of one template matrix per pattern, its ``data`` replaced: scipy's
+        constructor checks and converts the index arrays at every call (about 50 us, a
+        sixth of a small unit cell's solve), the copy shares them as the constructor did.
+        Every matrix carries ``_rodmag_pattern`` (``rodmag.linsolve`` keeps the symbolic
+        factorisation there)."""
+        if data.shape != (self.nnz,) or data.dtype != np.float64:
+            raise ValueError(f"data must be ({self.nnz},) float64, got {data.shape} "
+                             f"{data.dtype}")
+        template = self._template
+        if template is None:
+            template = sp.csr_matrix((np.zeros(self.nnz), self.indices, self.indptr),
+                                     shape=self.shape)
+            template._rodmag_pattern = self
+            template.has_canonical_format  # noqa: B018 - computed once, then copied
+            self._template = template
+        K = copy.copy(template)
+        K.data = data
         return K

@@ -184,6 +184,28 @@ def test_index_arrays_are_int32_and_shared_with_the_assembled_matrix():
     assert K.indptr[-1] == pat.nnz
 
 
+def test_assembled_matrices_are_independent_copies_of_one_template():
+    """Each assembly is its own canonical CSR matrix, equal to scipy's constructor's, with
+    its own values, the pattern's index arrays and the pattern attached."""
+    import scipy.sparse as sp
+
+    edofs, row_map, ke = _random_case(8)
+    pat = Pattern(edofs, row_map, row_map)
+    K1 = pat.assemble(ke)
+    K2 = pat.assemble(2.0 * ke)
+    ref = sp.csr_matrix((K1.data.copy(), pat.indices, pat.indptr), shape=pat.shape)
+    assert type(K1) is type(ref) and K1.shape == ref.shape
+    assert (K1 != ref).nnz == 0 and K1.has_canonical_format
+    np.testing.assert_array_equal(K2.data, 2.0 * K1.data)  # not the same values array
+    assert K1.data is not K2.data and K1._rodmag_pattern is pat is K2._rodmag_pattern
+    K1.data[:] = 0.0  # writing one leaves the other (and the next assembly) alone
+    assert np.abs(K2.data).max() > 0 and np.abs(pat.assemble(ke).data).max() > 0
+    np.testing.assert_allclose((K2 @ np.ones(pat.shape[1])),
+                               _reference(edofs, row_map, row_map, 2.0 * ke).sum(axis=1))
+    with pytest.raises(ValueError, match=r"data must be \(%d,\) float64" % pat.nnz):
+        pat.matrix(np.zeros(pat.nnz + 1))
+
+
 def test_cache_bound_counts_the_local_dofs_kept(monkeypatch):
     """A planar pattern keeps 2 of 6 local DOFs here: its tables for (n_el, 2, 2) entries
     are what the cache's byte bound weighs, not those for (n_el, 6, 6)."""
