@@ -547,13 +547,19 @@ class Network:
         F = frames[el_rod]
         first = self._append_elements(ids[:-1][is_el[:-1]], ids[1:][is_el[:-1]], F, F,
                                       r0 + el_rod, rigid, restrained)
-        el_start = first + np.cumsum(c - 1) - (c - 1)
+        # each Rod's arrays are read-only views of three arrays of this call (a Rod is a
+        # read-only record; one array operation per rod each took most of the loop's time)
+        el_ids = np.arange(first, first + int((c - 1).sum()))
+        M = M.copy()
+        for a in (ids, el_ids, M):
+            a.flags.writeable = False
+        stop = (start + c).tolist()
+        e_stop = np.cumsum(c - 1).tolist()
         out = []
-        for i in range(m):
-            out.append(Rod(start=int(S[i]), end=int(E[i]),
-                           nodes=ids[start[i]:start[i] + c[i]].copy(),
-                           elements=np.arange(el_start[i], el_start[i] + c[i] - 1),
-                           section=sections[i], material=materials[i], magnetization=M[i].copy(),
+        for i, (a, b, s0, s1) in enumerate(zip(start.tolist(), stop, [0] + e_stop[:-1],
+                                               e_stop, strict=True)):
+            out.append(Rod(start=int(S[i]), end=int(E[i]), nodes=ids[a:b], elements=el_ids[s0:s1],
+                           section=sections[i], material=materials[i], magnetization=M[i],
                            magnetization_frame=magnetization_frame))
         self.rods.extend(out)
         return out

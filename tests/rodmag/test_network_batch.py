@@ -67,6 +67,10 @@ def test_add_rods_equals_add_rod_in_turn():
         np.testing.assert_array_equal(r.nodes, q.nodes)
         np.testing.assert_array_equal(r.elements, q.elements)
         np.testing.assert_array_equal(r.magnetization, q.magnetization)
+        # a Rod is a read-only record: its arrays cannot be written
+        for a in (r.nodes, r.elements, r.magnetization, q.nodes):
+            with pytest.raises(ValueError, match="read-only"):
+                a[0] = a[0]
     for a, b in zip(net.element_arrays(), ref.element_arrays()):
         np.testing.assert_array_equal(a, b)
     assert net.to_dict() == ref.to_dict()
