@@ -75,7 +75,6 @@ too large to solve (its estimated memory above half of the machine's, see
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from types import MappingProxyType
 
@@ -276,7 +275,9 @@ def build_design(params: dict):
 def _peak_strains(res: rm.SolveResult, t: float, depth: float) -> dict:
     """Largest axial, shear and bending strains over the elements, against the reference."""
     now = res.element_strains()
-    ref = dataclasses.replace(res, state=res.system.initial_state()).element_strains()
+    el = res.system.elements  # the reference strains: (rho0, psi0) / L0 (rodmag.element)
+    ref = np.hstack([el.reference_relative_translation,
+                     el.reference_relative_rotation]) / el.reference_length[:, None]
     d = now - ref
     return {
         "peak_axial_strain": float(np.max(np.abs(d[:, 0]))),
