@@ -479,16 +479,17 @@ class Pattern:
         sixth of a small unit cell's solve), the copy shares them as the constructor did.
         Every matrix carries ``_rodmag_pattern`` (``rodmag.linsolve`` keeps the symbolic
         factorisation there)."""
+        data = np.asarray(data)
         if data.shape != (self.nnz,) or data.dtype != np.float64:
             raise ValueError(f"data must be ({self.nnz},) float64, got {data.shape} "
                              f"{data.dtype}")
         template = self._template
-        if template is None:
+        if template is None:  # (no _rodmag_pattern on it: a cycle would keep the pattern)
             template = sp.csr_matrix((np.zeros(self.nnz), self.indices, self.indptr),
                                      shape=self.shape)
-            template._rodmag_pattern = self
             template.has_canonical_format  # noqa: B018 - computed once, then copied
             self._template = template
         K = copy.copy(template)
         K.data = data
+        K._rodmag_pattern = self
         return K

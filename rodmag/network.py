@@ -73,6 +73,12 @@ class Rod:
     magnetization_frame: str
 
 
+def _read_only(*arrays) -> None:
+    """Make a Rod's arrays read-only (a Rod is a read-only record of the network)."""
+    for a in arrays:
+        a.flags.writeable = False
+
+
 def _finite_vector(name, value, size=3) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
@@ -416,7 +422,8 @@ class Network:
                                       np.full(n_el, bool(depth_restrained)))
         rod = Rod(start=a, end=b, nodes=ids.astype(np.int64),
                   elements=np.arange(first, first + n_el), section=section, material=material,
-                  magnetization=M, magnetization_frame=magnetization_frame)
+                  magnetization=M.copy(), magnetization_frame=magnetization_frame)
+        _read_only(rod.nodes, rod.elements, rod.magnetization)
         self.rods.append(rod)
         return rod
 
@@ -550,9 +557,8 @@ class Network:
         # each Rod's arrays are read-only views of three arrays of this call (a Rod is a
         # read-only record; one array operation per rod each took most of the loop's time)
         el_ids = np.arange(first, first + int((c - 1).sum()))
-        M = M.copy()
-        for a in (ids, el_ids, M):
-            a.flags.writeable = False
+        M = M.copy()  # (possibly a broadcast view of one magnetization)
+        _read_only(ids, el_ids, M)
         stop = (start + c).tolist()
         e_stop = np.cumsum(c - 1).tolist()
         out = []
@@ -955,6 +961,7 @@ class Network:
                     material=Material(**r["material"]),
                     magnetization=_finite_vector("magnetization", r["magnetization"]),
                     magnetization_frame=str(r["magnetization_frame"])))
+                _read_only(rods[-1].nodes, rods[-1].elements, rods[-1].magnetization)
             constraints = {}
             for c in data["constraints"]:
                 constraints[(int(c["node"]), DOF_NAMES.index(c["dof"]))] = float(c["value"])

@@ -206,6 +206,25 @@ def test_assembled_matrices_are_independent_copies_of_one_template():
         pat.matrix(np.zeros(pat.nnz + 1))
 
 
+def test_a_dropped_pattern_is_freed_without_the_cycle_collector():
+    """An assembled pattern holds no reference cycle (its template matrix does not point
+    back at it): once nothing refers to it, it is freed at once (its index arrays, entry
+    tables and symbolic factorisation with it)."""
+    import gc
+    import weakref
+
+    edofs, row_map, ke = _random_case(9)
+    pat = Pattern(edofs, row_map, row_map)
+    K = pat.assemble(ke)
+    gone = weakref.ref(pat)
+    gc.disable()
+    try:
+        del pat, K
+        assert gone() is None
+    finally:
+        gc.enable()
+
+
 def test_cache_bound_counts_the_local_dofs_kept(monkeypatch):
     """A planar pattern keeps 2 of 6 local DOFs here: its tables for (n_el, 2, 2) entries
     are what the cache's byte bound weighs, not those for (n_el, 6, 6)."""

@@ -162,3 +162,23 @@ def test_solves_and_sensitivities_leave_the_kept_element_arrays_alone():
     for model in ("continuum", "rotation"):
         for kept, ref in zip(net._shared_element_arrays(model), fresh.element_arrays(model)):
             np.testing.assert_array_equal(kept, ref)
+
+
+def test_every_rod_is_read_only_and_leaves_the_callers_arrays_alone():
+    """Straight, curved and loaded-from-data rods all hold read-only arrays; the arrays a
+    caller passed in stay writable."""
+    sec = rm.RectSection(width=1.5e-3, depth=5e-3)
+    net = rm.Network()
+    a, b, c = net.add_nodes([[0.0, 0.0, 0.0], [0.01, 0.01, 0.0], [0.02, 0.0, 0.0]])
+    s = np.linspace(0.0, np.pi / 2, 5)
+    path = np.column_stack([0.01 * np.sin(s), 0.01 * (1 - np.cos(s)), 0.0 * s])
+    m = np.array([1e5, 0.0, 0.0])
+    curved = net.add_rod(a, b, section=sec, material=MAT, elements=4, path=path, magnetization=m)
+    straight = net.add_rod(b, c, section=sec, material=MAT, elements=3, magnetization=m)
+    loaded = rm.Network.from_dict(net.to_dict()).rods
+    for r in (curved, straight, *loaded):
+        for arr in (r.nodes, r.elements, r.magnetization):
+            assert not arr.flags.writeable
+    m[0] = 2e5  # the caller's own array is untouched and still writable
+    assert curved.magnetization[0] == 1e5 == straight.magnetization[0]
+    assert path.flags.writeable
