@@ -182,3 +182,25 @@ def test_every_rod_is_read_only_and_leaves_the_callers_arrays_alone():
     m[0] = 2e5  # the caller's own array is untouched and still writable
     assert curved.magnetization[0] == 1e5 == straight.magnetization[0]
     assert path.flags.writeable
+
+
+def test_each_rods_nodes_and_elements_are_the_connectivity():
+    """A rod's elements are consecutive ids whose connectivity runs along its nodes, start to
+    end, and whose rod index is the rod's (every zone combination, two calls)."""
+    rng = np.random.default_rng(5)
+    X = _points(rng, 10)
+    net = rm.Network()
+    net.add_nodes(X)
+    rods = net.add_rods(material=MAT, **_rod_args(rng, 24, len(X)))
+    rods += net.add_rods(material=MAT, **_rod_args(rng, 9, len(X)))
+    el = net.element_arrays()
+    seen = []
+    for k, r in enumerate(rods):
+        assert r.nodes[0] == r.start and r.nodes[-1] == r.end
+        assert r.elements.size == r.nodes.size - 1
+        np.testing.assert_array_equal(np.diff(r.elements), 1)
+        np.testing.assert_array_equal(el.connectivity[r.elements], np.column_stack(
+            [r.nodes[:-1], r.nodes[1:]]))
+        np.testing.assert_array_equal(el.rod_index[r.elements], k)
+        seen.append(r.elements)
+    np.testing.assert_array_equal(np.sort(np.concatenate(seen)), np.arange(net.n_elements))
