@@ -241,10 +241,8 @@ def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> 
     root = str(Path(rodmag.__file__).resolve().parents[1])
     if env.get("NUMBA_CACHE_DIR"):
         env["NUMBA_CACHE_DIR"] = os.path.abspath(env["NUMBA_CACHE_DIR"])
-    paths = [os.path.abspath(p) if p else os.getcwd()
-             for p in env.get("PYTHONPATH", "").split(os.pathsep)] if env.get("PYTHONPATH") \
-        else []
-    env["PYTHONPATH"] = os.pathsep.join([root] + paths)
+    paths = env["PYTHONPATH"].split(os.pathsep) if env.get("PYTHONPATH") else []
+    env["PYTHONPATH"] = os.pathsep.join([root] + [os.path.abspath(p) for p in paths])
     procs = []
     try:
         for part in parts:
