@@ -631,21 +631,20 @@ def _speed_section(rep, quick):
     p = uc.UnitCellParameters(kind="magnetic", t=t, rigid_joints=True)
     # full: nested body-fitted meshes h = t, t/2, t/4 (the base mesh split once and twice;
     # the finest takes about a minute); quick: separate meshes h = t, t/1.5, t/2 (15 s)
-    fractions = (1.0, 1.5, 2.0) if quick else (1.0, 2.0, 4.0)
-    meshes = ("separate body-fitted meshes h = t, t/1.5, t/2 (quick mode)" if quick else
-              "nested body-fitted meshes h = t, t/2, t/4")
+    fractions, kind, sizes = (((1.0, 1.5, 2.0), "separate", "t, t/1.5, t/2 (quick mode)")
+                              if quick else ((1.0, 2.0, 4.0), "nested", "t, t/2, t/4"))
     conv = uc.unit_cell_convergence(p, rod_elements=(1, 2, 4) if quick else (1, 2, 4, 8, 16),
                                     fem_fractions=fractions)
     rich = conv.fem_richardson
     rep.add("### Discretisation convergence and speed on the unit cell", "",
             f"S4 stocky cell (t = {t * 1e3:g} mm, rigid joints), right-edge displacement. Rod "
             "errors against 32 elements per strut; FEM errors against the Richardson "
-            f"extrapolation of its {meshes} "
+            f"extrapolation of its {kind} body-fitted meshes h = {sizes} "
             f"({1e3 * conv.fem_reference:.5g} mm, observed order {conv.fem_rate:.2f}, "
             f"{'monotone' if rich.monotone else 'not monotone'}, error estimate "
             f"{100 * rich.relative_error:.2f} %). Rod timings are of a second, warm run.", "")
     rep.targets.append((
-        f"unit-cell continuum (S4 stocky cell, {meshes.split(' h = ')[0]}): monotone, "
+        f"unit-cell continuum (S4 stocky cell, {kind} body-fitted meshes): monotone, "
         "observed order, Richardson error estimate <= 0.5 %",
         f"{'monotone' if rich.monotone else 'not monotone'}, order {rich.order:.2f}, "
         f"{100 * rich.relative_error:.2f} %", "0.5 %",
