@@ -667,8 +667,12 @@ def _speed_section(rep, quick):
     rep.add(f"Matched accuracy (discretisation error <= {100 * tol:.2g} % of each model's own "
             f"converged value): rod {t_rod:.4f} s, continuum {t_fem:.2f} s, ratio "
             f"**{ratio:.0f}x**.", "")
+    # quick mode's coarse, separate continuum meshes make its own converged value and the
+    # matched accuracy coarse too: the ratio is shown but judged in full mode only
     rep.targets.append(("rod >= 1000x faster than the continuum at matched accuracy (unit cell)",
-                        f"{ratio:.0f}x", ">= 1000x", "met" if ratio >= 1000 else
+                        f"{ratio:.0f}x", ">= 1000x",
+                        "not judged in quick mode (coarse continuum meshes; full mode judges "
+                        "it)" if quick else "met" if ratio >= 1000 else
                         f"missed (x{1000 / ratio:.1f} short)"))
     fig, axes = subplots(1, 2, figsize=(11, 4))
     axes[0].loglog(conv.rod_elements, np.maximum(conv.rod_errors, 1e-16), "o-", label="rod")

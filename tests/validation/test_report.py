@@ -56,6 +56,9 @@ def test_quick_report(tmp_path):
     # the quick unit-cell continuum (three separate coarse meshes) converges monotonically
     row = next(line for line in text.splitlines() if line.startswith("| unit-cell continuum"))
     assert "| monotone, order" in row, row
+    # ... whose coarse meshes leave the speed ratio unjudged (full mode judges it)
+    row = next(line for line in text.splitlines() if line.startswith("| rod >= 1000x"))
+    assert "not judged in quick mode" in row, row
     assert "| B (mT) | quantity | rod (continuum-consistent) | continuum FEM |" in text
     assert "rodmag" in text and "git" in text
     html = (tmp_path / "report.html").read_text()
