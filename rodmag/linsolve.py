@@ -12,14 +12,17 @@ Backends (chosen automatically, :func:`factorize`):
   (ordering, elimination tree, column counts, supernodes, the map from K's CSR data into
   the factor) depends only on the sparsity pattern, which is fixed per ``System``, so it
   is done once and reused by every Newton iteration, increment, path step and inertia
-  count (``_symbolic``, cached per pattern). Two numeric kernels: supernodal
-  (``_sn_numeric``: left-looking on the postordered elimination tree, dense column
-  blocks per supernode; 2.65x faster than the simplicial one on the 100 x 100 lattice
-  tangent, ``benchmarks/bench_linsolve.py``), and simplicial (``_ldl_numeric``,
-  up-looking, on the row structure of L found once per pattern by ``_ldl_rows``: T.
-  Davis's LDL without the elimination-tree walk in every factorisation), kept as the
-  reference and for patterns whose L has fewer than ``_SUPERNODAL_MIN_NNZ`` nonzeros
-  (S4-sized ones). No pivoting: a pivot
+  count (``_symbolic``, cached per pattern). Three numeric kernels (``_KERNELS``):
+  supernodal (``_sn_numeric``: left-looking on the postordered elimination tree, dense
+  column blocks per supernode; 2.65x faster than the simplicial one on the 100 x 100
+  lattice tangent, ``benchmarks/bench_linsolve.py``) for patterns whose L has at least
+  ``_SUPERNODAL_MIN_NNZ`` nonzeros; below that node-blocked (``rodmag._blockldl``: the
+  rows grouped by node, dense b x b blocks, every block update's place found once per
+  pattern; S4's Newton tangent in 0.43 against 0.93 ms a factorisation), and simplicial
+  (``_ldl_numeric``, up-looking, on the row structure of L found once per pattern by
+  ``_ldl_rows``: T. Davis's LDL without the elimination-tree walk in every
+  factorisation), kept as the reference and for small patterns whose rows do not come
+  in groups. No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
   ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
   (Sylvester's law) whether or not K is definite.
@@ -50,6 +53,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ._blockldl import BlockAnalysis
 from ._memory import release_freed_memory
 
 __all__ = ["factorize", "tangent_inertia", "lowest_eigenvalue", "negative_pivots",
@@ -74,6 +78,15 @@ _RELAX = np.array([[8, 0.2], [1 << 30, 0.02]])
 #: patterns whose L has fewer nonzeros use the simplicial kernel: on S4 (nnz(L) 48 000)
 #: both take 0.7-0.8 ms, from 12 x 12 (2e5) on the supernodal one is faster
 _SUPERNODAL_MIN_NNZ = 100_000
+
+#: the node-blocked kernel (``rodmag._blockldl``: dense b x b blocks, one per group of rows
+#: with one pattern, a node's DOFs) for the patterns below ``_SUPERNODAL_MIN_NNZ``, unless
+#: padding every group to the commonest size adds more than ``_MAX_PADDING`` of the rows
+#: (S4's Newton tangent: 0.43 against 0.93 ms a factorisation with ``_ldl``'s overhead, the
+#: numeric kernels 0.30 against 0.75 ms)
+_BLOCKED = True
+_MAX_PADDING = 0.25
+_KERNELS = ("supernodal", "blocked", "simplicial")
 
 #: factors of at least this many bytes are allocated after the heap's freed pages were
 #: returned to the operating system (``rodmag._memory.release_freed_memory``: 1-3 ms, and
@@ -852,6 +865,53 @@ def _strict_lower(Ap, Ai):
     return Bp, Bi
 
 
+def _postordered(indptr, indices, pinv, like):
+    """pinv (n,) int32 followed by the postorder of its elimination tree: the same fill,
+    but every subtree's columns become contiguous, so the numeric factorisation works on
+    nearby memory."""
+    n = pinv.shape[0]
+    Ap, Ai, _, _ = _permuted_upper(indptr, indices, pinv, like, False)
+    parent, _ = _ldl_symbolic(n, Ap, Ai)
+    del Ap, Ai
+    post = _postorder(parent)
+    del parent
+    ipost = np.empty(n, np.int32)
+    ipost[post] = np.arange(n, dtype=np.int32)
+    return ipost[pinv]
+
+
+def _block_analysis(indptr, indices, like, max_padding=None):
+    """The node-blocked analysis of a symmetric CSR pattern (``rodmag._blockldl``), or None
+    when its rows have no groups (every supervariable one row) or the padding to the
+    largest group would exceed ``max_padding`` (default ``_MAX_PADDING``) of the rows.
+    The groups are ordered by MMD on their graph (as ``_fill_reducing_order`` orders them
+    for the scalar kernels) and postordered."""
+    n = indptr.shape[0] - 1
+    group = _supervariables(indptr, indices)
+    first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+    counts = np.diff(np.r_[first, n])
+    # b: the commonest group size (the DOFs of a node; the largest of equally common
+    # ones); a larger group (consecutive nodes with one pattern, e.g. the two nodes of
+    # a single-element rod) is split into groups of at most b rows
+    sizes = np.bincount(counts)
+    b = int(np.flatnonzero(sizes == sizes.max())[-1])
+    if counts.max() > b:
+        sub = (np.arange(n) - first[group]) // b
+        group = np.cumsum(np.r_[True, (group[1:] != group[:-1]) | (sub[1:] != sub[:-1])]) - 1
+        first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+    G = int(first.size)
+    if b == 1 or G * b - n > (_MAX_PADDING if max_padding is None else max_padding) * n:
+        return None
+    gp, gi = _group_graph(indptr, indices, group, first, G)
+    g_pinv = _mmd_order(G, gp, gi).astype(np.int32)
+    if _POSTORDER:
+        g_pinv = _postordered(gp, gi, g_pinv, like)
+    Ap, Ai, _, _ = _permuted_upper(gp, gi, g_pinv, like, False)
+    etree = _ldl_symbolic(G, Ap, Ai)
+    rows = _ldl_rows(G, Ap, Ai, *etree)
+    return BlockAnalysis(group, g_pinv, etree, rows, indptr, indices)
+
+
 def _same_array(a, b) -> bool:
     """True when a and b are the same memory read the same way (one array or views of it
     with the same start, shape, strides and dtype): equal without comparing entries."""
@@ -884,18 +944,7 @@ class _Symbolic:
         ip, ix = self._csr()
         pinv = _fill_reducing_order(n, ip, ix).astype(np.int32)  # new position of each row
         if _POSTORDER and n:
-            # postorder the elimination tree: the same fill, but every subtree's columns
-            # become contiguous, so the numeric factorisation works on nearby memory
-            Ap, Ai, _, _ = _permuted_upper(ip, ix, pinv, self._like, False)
-            parent, _ = _ldl_symbolic(n, Ap, Ai)
-            del Ap, Ai
-            post = _postorder(parent)
-            del parent
-            ipost = np.empty(n, np.int32)
-            ipost[post] = np.arange(n, dtype=np.int32)
-            del post
-            pinv = ipost[pinv]
-            del ipost
+            pinv = _postordered(ip, ix, pinv, self._like)
         self.perm = np.empty(n, np.int32)
         self.perm[pinv] = np.arange(n, dtype=np.int32)
         Ap, Ai, _, diag_pos = _permuted_upper(ip, ix, pinv, self._like, False)
@@ -912,6 +961,23 @@ class _Symbolic:
         self.supernodal = bool(_SUPERNODAL and n > 0 and self.nnz_L >= _SUPERNODAL_MIN_NNZ)
         if self.supernodal:
             self.supernodes(Ap, Ai)
+        self._block = None
+        if not self.supernodal and _BLOCKED and n:
+            self._block = _block_analysis(*self._csr(), self._like)
+        #: the numeric kernel used by default for this pattern (``_KERNELS``)
+        self.kernel = ("supernodal" if self.supernodal else
+                       "blocked" if self._block is not None else "simplicial")
+
+    @property
+    def block(self) -> BlockAnalysis:
+        """The node-blocked analysis (``rodmag._blockldl``), computed if not yet done
+        (ValueError for a pattern whose rows have no groups)."""
+        if self._block is None:
+            ip, ix = self._csr()
+            self._block = _block_analysis(ip, ix, self._like, max_padding=np.inf)
+            if self._block is None:
+                raise ValueError("the pattern has no groups of rows for the blocked kernel")
+        return self._block
 
     def _csr(self):
         """(indptr int64, indices int32) of the pattern: one dtype per kernel argument."""
@@ -1017,20 +1083,26 @@ class LDLFactor:
     """L D L^T of a symmetric tangent (see the module docstring). ``solve(b)`` for (n,) or
     (n, k) b; ``negative_pivots`` = number of negative eigenvalues of K (its inertia).
 
-    L is supernodal (``_sn_numeric``: Lx, dense blocks by supernode) or simplicial
-    (``_ldl_numeric``: Li, Lx by columns), as the symbolic analysis ``sym`` says.
+    ``kernel`` says how L is held: "supernodal" (``_sn_numeric``: Lx, dense blocks by
+    supernode), "blocked" (``rodmag._blockldl``: dense b x b blocks by group of rows, D
+    with the padding rows' positive pivots) or "simplicial" (``_ldl_numeric``: Li, Lx by
+    columns).
     """
 
-    def __init__(self, K, sym: _Symbolic, L, D, supernodal: bool = True):
+    def __init__(self, K, sym: _Symbolic, L, D, kernel: str = "supernodal",
+                 knorm: float | None = None):
         self.K = K
         self.shape = K.shape
         self._sym = sym
         self._L = L
-        self.supernodal = supernodal
+        self.kernel = kernel
+        self.supernodal = kernel == "supernodal"
         self.D = D
         self.negative_pivots = int(np.count_nonzero(D < 0.0))
         self._fallback = None
-        self._Knorm = _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0
+        #: |K| (inf norm) of the backward-error check; ``knorm`` when the kernel found it
+        self._Knorm = (knorm if knorm is not None else
+                       _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0)
 
     def __del__(self):
         # hand the values to the next factorisation of this pattern, unless something
@@ -1048,7 +1120,9 @@ class LDLFactor:
     def _apply1(self, b, out):
         """out (n,) = L^-T D^-1 L^-1 b for b (n,) contiguous float (out is not b)."""
         sym = self._sym
-        if self.supernodal:
+        if self.kernel == "blocked":
+            sym.block.solve(self._L, self.D, b, out)
+        elif self.supernodal:
             _sn_solve(sym.sptr, sym.rptr, sym.rows, sym.xptr, self._L, self.D, sym.perm, b,
                       out)
         else:
@@ -1116,9 +1190,10 @@ def _symbolic(K) -> _Symbolic:
     return sym
 
 
-def _ldl(K, supernodal: bool | None = None):
-    """LDLFactor of a symmetric CSR K, or None when a pivot vanished. ``supernodal``
-    (default: as the pattern's symbolic analysis was built) chooses the numeric kernel."""
+def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None):
+    """LDLFactor of a symmetric CSR K, or None when a pivot vanished. ``kernel`` (one of
+    ``_KERNELS``; default: the pattern's ``_Symbolic.kernel``) chooses the numeric kernel;
+    ``supernodal`` True / False is short for "supernodal" / "simplicial"."""
     if getattr(K, "_rodmag_pattern", None) is None and not (
             sp.isspmatrix_csr(K) and K.has_canonical_format):
         K = sp.csr_matrix(K)
@@ -1126,12 +1201,20 @@ def _ldl(K, supernodal: bool | None = None):
         K.sort_indices()
     sym = _symbolic(K)
     n = sym.n
-    if supernodal is None:
-        supernodal = sym.supernodal
+    if kernel is None:
+        kernel = (sym.kernel if supernodal is None else
+                  "supernodal" if supernodal else "simplicial")
+    if kernel not in _KERNELS:
+        raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
     data = np.ascontiguousarray(K.data, dtype=float)
     dmax = float(np.abs(data[sym.diag_pos]).max()) if sym.diag_pos.size else 0.0
+    if kernel == "blocked":
+        # the padding rows' pivots: positive, on the scale of K's diagonal
+        L, D, bad, knorm = sym.block.factor(K.indptr, data, _PIVOT_TOL * dmax,
+                                            dmax if dmax > 0.0 else 1.0)
+        return None if bad >= 0 else LDLFactor(K, sym, L, D, kernel, knorm)
     D = np.empty(n)
-    if supernodal:
+    if kernel == "supernodal":
         sym.supernodes()
         # the values array of a factor no longer used (``LDLFactor.__del__``): reusing it
         # saves the operating system's page faults and zeroing on a fresh allocation
@@ -1154,10 +1237,10 @@ def _ldl(K, supernodal: bool | None = None):
                            _PIVOT_TOL * dmax)
         L = (Lp, Li, Lx)
     if bad >= 0:
-        if supernodal:
+        if kernel == "supernodal":
             sym.spare = Lx
         return None
-    return LDLFactor(K, sym, L, D, supernodal)
+    return LDLFactor(K, sym, L, D, kernel)
 
 
 class _ScaledLU:

@@ -8,6 +8,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import rodmag as rm
+from rodmag import assembly
 from rodmag import linsolve as ls
 
 
@@ -176,8 +177,10 @@ def _block_matrix(nodes_x, bs, kind, seed=0):
 
 
 def _fresh(monkeypatch, **settings):
-    """Forget the cached symbolic analyses and apply module settings."""
+    """Forget the cached symbolic analyses (and the cached assembly patterns, which keep
+    their own) and apply module settings."""
     monkeypatch.setattr(ls, "_SYMBOLIC_CACHE", [])
+    monkeypatch.setattr(assembly, "_CACHE", type(assembly._CACHE)())
     for name, value in settings.items():
         monkeypatch.setattr(ls, name, value)
 
