@@ -165,17 +165,19 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
         _, r_f, blocks = system.foundations.evaluate(state.x)
         r += r_f
         system.foundations.add_blocks(K, blocks, pat, pos_map, key="position")
-    keep = pos_map >= 0
-    r_pos = np.bincount(pos_map[keep], weights=r[keep], minlength=K.shape[0])
+    moved, index, at = system.position_dofs
+    r_pos = np.bincount(index, weights=r[moved], minlength=K.shape[0])
     try:
         dx = -factorize(K).solve(r_pos)
     except RuntimeError:
         return state
     if not np.all(np.isfinite(dx)):
         return state
-    dq = np.zeros(system.n_dofs)
-    dq[keep] = dx[pos_map[keep]]
-    return system.apply(state, dq)
+    # the rotations are held: x + dx (tied positions move with their masters), R as it was
+    # (what System.apply gives for this increment, bit for bit: exp(0) R = R)
+    x = state.x.copy()
+    x.reshape(-1)[at] += dx[index]
+    return State(x, state.R.copy())
 
 
 def stretches(system: System, state: State) -> np.ndarray:

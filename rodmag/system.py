@@ -254,8 +254,13 @@ class System:
             self.position_pattern = (Pattern.cached(self.edofs, pos_map, pos_map,
                                                     local_dofs=_POSITION_LOCAL_DOFS),
                                      pos_map)
+            moved = np.flatnonzero(pos_map >= 0)
+            #: the DOFs with a free position index, that index, and their places in x
+            #: (n_nodes * 3, flat): what the solver's position relaxation reads and moves
+            self.position_dofs = (moved, pos_map[moved], 3 * (moved // 6) + moved % 6)
         else:
             self.position_pattern = None
+            self.position_dofs = None
         self._check_dipoles()
         #: the radial foundations compiled against the DOF maps (empty: none)
         self.foundations = FoundationSet(foundations, self.X0, self.free_map)

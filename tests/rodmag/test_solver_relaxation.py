@@ -55,3 +55,43 @@ def test_relax_skip_drop_is_validated():
     with pytest.raises(TypeError, match="relax_skip_drop"):
         rm.SolverOptions(relax_skip_drop="a")
     assert rm.SolverOptions().relax_skip_drop == 0.0  # default: always relax
+
+
+def _relaxed_by_apply(system, state, lam):
+    """The relaxation's step through System.apply of a full increment (the former code)."""
+    pat, pos_map = system.position_pattern
+    r, K = system.position_terms(state, lam)
+    keep = pos_map >= 0
+    r_pos = np.bincount(pos_map[keep], weights=r[keep], minlength=K.shape[0])
+    dx = -solver.factorize(K).solve(r_pos)
+    dq = np.zeros(system.n_dofs)
+    dq[keep] = dx[pos_map[keep]]
+    return system.apply(state, dq)
+
+
+@pytest.mark.parametrize("case", ["3d", "planar", "tied"])
+def test_the_relaxation_moves_positions_only_as_apply_would(case):
+    if case == "tied":  # a tie: the tied node's position moves with its master's
+        sec = rm.RectSection(width=1e-3, depth=1e-3)
+        mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+        net = rm.Network()
+        a, b, c = (net.add_node([x, 0, 0]) for x in (0.0, 0.01, 0.02))
+        net.add_rod(a, b, section=sec, material=mat, elements=4, magnetization=[1e5, 0, 0])
+        net.add_rod(b, c, section=sec, material=mat, elements=4, magnetization=[1e5, 0, 0])
+        net.fix(b)
+        net.tie(c, a, offset=[0, 1e-4, 0])
+        field = rm.UniformField([0, 0.02, 0])
+    else:
+        cant, field = magnetic_cantilever(30.0, 12)
+        net = cant.network
+    S = rm.System(net, field, planar={"3d": False, "planar": True, "tied": None}[case])
+    rng = np.random.default_rng(4)
+    dq = np.zeros(S.n_dofs)
+    free = S.free if case != "planar" else S.free[np.isin(S.free % 6, [0, 1, 5])]
+    dq[free] = 1e-4 * rng.normal(size=free.size)
+    state = S.apply(S.initial_state(), dq)
+    new = solver._relax_positions(S, state, 1.0)
+    ref = _relaxed_by_apply(S, state, 1.0)
+    assert not np.array_equal(new.x, state.x)  # it moved
+    assert np.array_equal(new.x, ref.x) and np.array_equal(new.R, ref.R)
+    assert new.R is not state.R  # a state of its own
