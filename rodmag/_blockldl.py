@@ -93,10 +93,12 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
     return amap
 
 
-#: block sizes with kernels of their own (the planar tangent's x, y, theta): for a
-#: constant b LLVM unrolls the b x b products (S4's tangent: 0.30 against 0.50 ms), at
-#: about 1.1 s of compilation each; other sizes run the generic kernel
-_UNROLLED = (3,)
+#: block sizes the numeric factorisation has kernels of its own for (the planar tangent's
+#: x, y, theta and its positions' x, y): for a constant b LLVM unrolls the b x b products
+#: (S4's tangent: the kernel 0.30 against 0.50 ms; its position tangent: a factorisation
+#: 0.19 against 0.32 ms), at about 1.2 s of compilation each on a cold cache; other sizes
+#: (b = 6 in 3D) run the generic kernel
+_UNROLLED = (3, 2)
 
 
 @nb.njit(cache=True)
@@ -186,11 +188,11 @@ def _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, padval, V, D, pivot_tol)
 @nb.njit(cache=True)
 def _block_solve(b, Lp, Li, V, D, slot, rhs, out):
     """out (n,) = x with K x = rhs from the block factor; slot (n,) the padded position of
-    each of K's rows. out must not be rhs. Unrolled for the sizes of ``_UNROLLED``."""
+    each of K's rows. out must not be rhs. Unrolled for b = 3 (S4's tangent: 0.19 against
+    0.27 ms a solve, with the backward-error check); not for 2 (positions: 0.11 against
+    0.16 ms), each size costing about 1 s of compilation on a cold cache."""
     if b == 3:
         _block_solve_b(3, Lp, Li, V, D, slot, rhs, out)
-    elif b == 2:
-        _block_solve_b(2, Lp, Li, V, D, slot, rhs, out)
     else:
         _block_solve_b(b, Lp, Li, V, D, slot, rhs, out)
 

@@ -159,18 +159,25 @@ def _tiny_solve() -> None:
 
 
 def _compile_elements() -> None:
-    """The 3D kernels (the element kernel and the positions-only one), called as a System
-    calls them (the same argument types) but without building one: the System's own kernels
-    are the other worker's, so this, the longer part, repeats none of them."""
+    """The 3D kernels (the element strains, the element kernel and the positions-only one),
+    called as a System calls them (the same argument types) but without building one: the
+    System's own kernels are the other worker's, so this part repeats none of them. The
+    strains and ``System.apply``'s kernel come first: the other worker needs them once its
+    factorisation kernels are compiled (:func:`_compile_planar`), and then loads them from
+    the cache."""
     import numpy as np
 
     from rodmag.element import evaluate_elements, evaluate_positions
+    from rodmag.system import _apply_increment
 
     network, field = _tiny_cantilever(False)
-    el = network._shared_element_arrays("continuum")
+    el = network._shared_element_arrays("continuum")  # compiles the element strains
     n_el = el.connectivity.shape[0]
     x = network.reference_positions.copy()  # System.initial_state
     R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
+    # System.apply's kernel (3D rotation updates): the other worker needs it after its
+    # first Newton step
+    _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
                       np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
@@ -178,10 +185,30 @@ def _compile_elements() -> None:
     evaluate_positions(el, x, R, B[0], 1.0)
 
 
+def _compile_factorisation() -> None:
+    """The factorisation's kernels (analysis, node-blocked LDL^T, solve, backward-error
+    check) on small SPD matrices with 3 and 2 rows a node, the index types of a System's
+    tangents (int32 CSR), and nothing else."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    from rodmag.linsolve import factorize
+
+    chain = 4.0 * np.eye(4) + np.eye(4, k=1) + np.eye(4, k=-1)
+    for b in (3, 2):  # a planar tangent's x, y, theta; its positions' x, y
+        K = sp.csr_matrix(np.kron(chain, np.ones((b, b)) + b * np.eye(b)))
+        K.sort_indices()
+        factorize(K).solve(np.ones(K.shape[0]))
+
+
 def _compile_planar() -> None:
-    """Everything a planar solve needs (assembly, factorisation, the relaxation, ...)."""
+    """Everything a planar solve needs (assembly, factorisation, the relaxation, ...). The
+    factorisation first: by its end the other worker (:func:`_compile_elements`) has
+    cached the element strains, which every solve needs from its start (building a
+    network's element arrays), so they are loaded, not compiled twice."""
     import rodmag as rm
 
+    _compile_factorisation()
     rm.solve(*_tiny_cantilever(True))
 
 
