@@ -14,7 +14,9 @@ element kernel alone is about half of the work. On a cold cache with a second co
 compiles in two worker processes side by side
 (``python -m rodmag.app.warmup PART``, :data:`PARTS`): one the 3D element kernel, the other
 everything a planar solve needs. Each writes its kernels into the shared numba cache; the
-tiny solves then run in this process and load them. A worker that fails or exceeds
+tiny solves then run in this process and load them. The two parts share the element
+strains and ``System.apply``'s kernel: the first worker compiles them first, while the
+second compiles the factorisation, and the second then loads them. A worker that fails or exceeds
 :data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself, as on a
 busy machine or with one core.
 
