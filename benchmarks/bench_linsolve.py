@@ -1,18 +1,20 @@
 # ruff: noqa: T201  (a benchmark prints its table)
-"""Time the numeric LDL^T of the lattice tangent: simplicial against supernodal.
+"""Time the numeric LDL^T of the lattice tangent: simplicial, supernodal and node-blocked.
 
 For each n x n planar S4-type array of ``bench_lattice.build`` (the tangent of the
 continuum magnetic model at the reference state, B = 0.04 T along +y, free DOFs only) it
-builds the symbolic analysis once, then factorises the same K ``repeats`` times with the
-simplicial kernel (``_ldl_numeric``) and the supernodal one (``_sn_numeric``),
-interleaved (one of each per round, so that both see the same machine load), after one
-warm-up of each. Printed: n, nnz(K), nnz(L) (strict lower, no explicit zeros), the
-supernodal values stored (the lower trapezoid of each supernode: D and the explicit
-zeros of relaxed amalgamation included), the supernodes, the median CPU
-(``time.process_time``) and wall times of one factorisation, their ratio, one solve, the
-factor's memory (values and indices of each kernel) and the process's peak RSS at the
-end of the size. The load average is printed first and last: the machine is shared,
-compare the ratios.
+builds the symbolic analyses once, then factorises the same K ``repeats`` times with each
+numeric kernel of ``rodmag.linsolve`` (``_ldl(K, kernel=...)``: the simplicial
+``_ldl_numeric``, the supernodal ``_sn_numeric`` and the node-blocked
+``rodmag._blockldl``), interleaved (one of each per round, so that all see the same machine
+load), after one warm-up of each. Printed, as a markdown table: n, nnz(K), nnz(L) (strict
+lower, no explicit zeros), the median CPU time (``time.process_time``) of one
+factorisation with ``_ldl``'s own overhead and of one solve (backward-error check
+included) for each kernel, each kernel's factorisation time over the simplicial one's,
+the factor's memory (values and indices: for the blocked kernel its blocks, padding
+included, and the per-pattern update targets) and the process's peak RSS at the end of the
+size. The load average is printed first and last: the machine is shared, compare the
+ratios.
 
 Usage::
 
@@ -53,35 +55,43 @@ def _timed(fn):
     return out, time.process_time() - c0, time.perf_counter() - t0
 
 
+KERNELS = ("simplicial", "supernodal", "blocked")
+
+
 def time_size(n: int, repeats: int) -> dict:
     K = tangent(n)
-    sym, t_sym, _ = _timed(lambda: ls._symbolic(K).supernodes())
+    sym = ls._symbolic(K).supernodes()
+    blk = sym.block
     b = np.random.default_rng(0).normal(size=K.shape[0])
-    times = {False: [], True: []}
-    solves = {False: [], True: []}
+    times = {k: [] for k in KERNELS}
+    solves = {k: [] for k in KERNELS}
     D = {}
     for r in range(repeats + 1):  # round 0 is the warm-up
-        for sn in (False, True):
-            f, cpu, wall = _timed(lambda sn=sn: ls._ldl(K, supernodal=sn))
+        for k in KERNELS:
+            f, cpu, _ = _timed(lambda k=k: ls._ldl(K, kernel=k))
             _, scpu, _ = _timed(lambda f=f: f.solve(b))
-            D[sn] = f.D
+            D[k] = np.sort(f.D[blk.slot]) if k == "blocked" else np.sort(f.D)
             if r > 0:
-                times[sn].append((cpu, wall))
-                solves[sn].append(scpu)
+                times[k].append(cpu)
+                solves[k].append(scpu)
             f = None  # a supernodal factor hands its values to the next one
-    assert np.allclose(D[True], D[False], rtol=1e-8, atol=1e-12 * np.abs(D[False]).max())
-    med = {sn: np.median(np.array(times[sn]), axis=0) for sn in times}
+    # one order for the scalar kernels; the blocked one has its own, and the same inertia
+    assert np.allclose(D["supernodal"], D["simplicial"], rtol=1e-8,
+                       atol=1e-12 * np.abs(D["simplicial"]).max())
+    assert np.count_nonzero(D["blocked"] < 0) == np.count_nonzero(D["simplicial"] < 0)
     mb = 2.0**-20
+    med = {k: statistics.median(times[k]) for k in KERNELS}
     return dict(
-        size=n, n=K.shape[0], nnz_K=K.nnz, nnz_L=sym.nnz_L, nnz_Lx=sym.nnz_Lx,
-        supernodes=sym.n_super, symbolic=t_sym,
-        simp_cpu=med[False][0], simp_wall=med[False][1],
-        sn_cpu=med[True][0], sn_wall=med[True][1],
-        ratio=med[False][0] / med[True][0],
-        simp_solve=statistics.median(solves[False]), sn_solve=statistics.median(solves[True]),
-        simp_mb=(sym.nnz_L * 12 + sym.n * 8) * mb, sn_mb=(sym.nnz_Lx * 8 + sym.n * 8) * mb,
+        size=n, n=K.shape[0], nnz_K=K.nnz, nnz_L=sym.nnz_L,
+        fact={k: med[k] for k in KERNELS},
+        ratio={k: med[k] / med["simplicial"] for k in KERNELS},
+        solve={k: statistics.median(solves[k]) for k in KERNELS},
+        mb={"simplicial": (sym.nnz_L * 12 + sym.n * 8) * mb,
+            "supernodal": (sym.nnz_Lx * 8 + sym.n * 8) * mb,
+            "blocked": (blk.n_values * 8 + blk.G * blk.b * 8 + blk.Li.size * 4
+                        + blk.tgt.size * 4) * mb},
         rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2.0**20,
-        repeats=repeats, default="supernodal" if sym.supernodal else "simplicial")
+        repeats=repeats, default=sym.kernel)
 
 
 def main(argv=None) -> None:
@@ -91,20 +101,20 @@ def main(argv=None) -> None:
                     help="timed rounds per size (default 9 up to 25 x 25, 5 at 50, 3 above)")
     args = ap.parse_args(argv)
     print(f"load average at the start: {os.getloadavg()[0]:.2f} (2 cores)")
-    print("size        n    nnz(K)    nnz(L)  stored(sn)  supern. | simplicial ms   "
-          "supernodal ms   ratio | solve ms simp/sn | factor MB simp/sn | peak RSS GiB | "
-          "default")
-    print("                                                          |  cpu    wall    "
-          "cpu    wall     cpu  |                  |                   |              |")
+    print("| size | n | nnz(K) | nnz(L) | factorisation ms simplicial / supernodal / blocked "
+          "| ratio to simplicial | solve ms | factor MB | peak RSS GiB | default |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for n in args.sizes:
         reps = args.repeats or (9 if n <= 25 else 5 if n <= 50 else 3)
         r = time_size(n, reps)
-        print(f"{r['size']:>3}x{r['size']:<3} {r['n']:>8} {r['nnz_K']:>9} {r['nnz_L']:>9} "
-              f"{r['nnz_Lx']:>11} {r['supernodes']:>8} | {1e3 * r['simp_cpu']:6.1f} "
-              f"{1e3 * r['simp_wall']:6.1f}  {1e3 * r['sn_cpu']:6.1f} {1e3 * r['sn_wall']:6.1f}"
-              f"  {r['ratio']:5.2f}x | {1e3 * r['simp_solve']:6.1f} {1e3 * r['sn_solve']:6.1f}"
-              f"     | {r['simp_mb']:7.1f} {r['sn_mb']:7.1f}   | {r['rss']:8.2f}     | "
-              f"{r['default']}", flush=True)
+
+        def three(d, fmt):
+            return " / ".join(fmt.format(d[k]) for k in KERNELS)
+        print(f"| {r['size']} x {r['size']} | {r['n']} | {r['nnz_K']} | {r['nnz_L']} | "
+              f"{three({k: 1e3 * v for k, v in r['fact'].items()}, '{:.2f}')} | "
+              f"{three(r['ratio'], '{:.2f}')} | "
+              f"{three({k: 1e3 * v for k, v in r['solve'].items()}, '{:.2f}')} | "
+              f"{three(r['mb'], '{:.1f}')} | {r['rss']:.2f} | {r['default']} |", flush=True)
     print(f"load average at the end: {os.getloadavg()[0]:.2f}")
 
 
