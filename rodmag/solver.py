@@ -207,10 +207,12 @@ def _inversion(system: System, state: State, positive: bool = False) -> str:
             f"{lam1[e]:.3g} <= 0")
 
 
-def strain_warnings(system: System, state: State) -> tuple[str, ...]:
-    """Warnings (tuple of str) for strains beyond the model's range (``STRAIN_WARNING``)."""
+def strain_warnings(system: System, state: State, strains=None) -> tuple[str, ...]:
+    """Warnings (tuple of str) for strains beyond the model's range (``STRAIN_WARNING``);
+    ``strains`` (n_el, 6): the state's element strains if at hand, else computed."""
     el = system.elements
-    strains = element_strains(el, state.x, state.R)
+    if strains is None:
+        strains = element_strains(el, state.x, state.R)
     L0 = el.reference_length[:, None]
     d = strains[:, :3] - el.reference_relative_translation / L0
     axial = np.abs(strains[:, 0] * el.reference_length
@@ -455,7 +457,11 @@ def solve(
         if not converged:
             break
         milestones.append((float(goal), state.x.copy(), state.R.copy()))
-    warnings = strain_warnings(system, state)
+    # the last converged state was the last one evaluated, unless a failed increment
+    # followed: its strains are then at hand (the planar kernel's equal element_strains'
+    # bit for bit)
+    warnings = strain_warnings(system, state,
+                               system._strains if system._strains_of is state else None)
     return SolveResult(
         system=system, state=state, load_factor=lam, converged=converged, message=message,
         steps=records, wall_time=time.perf_counter() - t0, history=kept, milestones=milestones,

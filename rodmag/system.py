@@ -274,6 +274,7 @@ class System:
         self._last_ke = (self._ke, self._ke_dofs)
         self._energy = np.empty((conn.shape[0], 2))
         self._strains = np.empty((conn.shape[0], 6))
+        self._strains_of = None
         #: global DOF numbers of the element position DOFs [x_a, x_b] (n_el, 6)
         self._edofs_pos = np.ascontiguousarray(self.edofs[:, _POSITION_LOCAL_DOFS])
         if field.uniform:
@@ -547,6 +548,8 @@ class System:
         self._last_x = state.x
         self._last_ke = (ke, ke_dofs)
         self._fe_dofs = fe_dofs
+        #: the State whose element strains ``_strains`` holds (the last one evaluated)
+        self._strains_of = state
         return fe, ke, self._energy
 
     def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
