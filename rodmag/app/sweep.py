@@ -1170,16 +1170,25 @@ def _default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _mp_context():
-    """'forkserver' (its server imports this module once, so that every worker, and every
-    pool made again after a worker died, starts without importing numpy and the engine),
-    else 'spawn'."""
+def _mp_context(preload=()):
+    """'forkserver' (its server imports this module and the modules ``preload`` once, so
+    that every worker, and every pool made again after a worker died, starts without
+    importing numpy, the engine and the evaluator's module), else 'spawn'."""
     methods = multiprocessing.get_all_start_methods()
     if "forkserver" in methods:
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload([__name__])  # no effect once the server runs
+        ctx.set_forkserver_preload([__name__, *preload])  # no effect once the server runs
         return ctx
     return multiprocessing.get_context("spawn")
+
+
+def _evaluator_module(task_fn) -> tuple:
+    """The module of a task reference (``_task_reference``: an import path or a function)
+    for the forkserver to import once: every worker imports it anyway, after it was
+    resolved, and so allowed, here; none for ``__main__`` (not importable by name)."""
+    name = (task_fn.split(":")[0] if isinstance(task_fn, str)
+            else getattr(task_fn, "__module__", None))
+    return (name,) if isinstance(name, str) and name and name != "__main__" else ()
 
 
 def sweep(
@@ -1417,7 +1426,8 @@ def _pool_pass(task_fn, pending, record, workers: int, timeout, threads,
         record(did, seq, p, rec)
 
     with cf.ProcessPoolExecutor(max_workers=max(1, min(workers, len(pending))),
-                                mp_context=_mp_context(), initializer=_pool_initializer,
+                                mp_context=_mp_context(_evaluator_module(task_fn)),
+                                initializer=_pool_initializer,
                                 initargs=(task_fn, threads)) as pool:
         try:
             while pending or in_flight:

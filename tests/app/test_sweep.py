@@ -369,3 +369,25 @@ def test_example_sweep_files_load():
     assert settings["evaluator"] == "rodmag.app.designs:evaluate"
     spec, _ = load_spec(REPO / "examples" / "sweep_lhs.toml")
     assert spec.method == "lhs" and len(spec.points()) == spec.n
+
+
+def test_the_forkserver_preloads_the_evaluators_module(monkeypatch):
+    import multiprocessing
+
+    from rodmag.app import designs
+    from rodmag.app import sweep as sw
+
+    assert sw._evaluator_module("rodmag.app.designs:evaluate") == ("rodmag.app.designs",)
+    assert sw._evaluator_module(designs.evaluate) == ("rodmag.app.designs",)
+
+    def local(params):
+        return params
+    local.__module__ = "__main__"
+    assert sw._evaluator_module(local) == ()
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        pytest.skip("no forkserver on this platform")
+    ctx = multiprocessing.get_context("forkserver")
+    seen = []
+    monkeypatch.setattr(ctx, "set_forkserver_preload", seen.append)
+    assert sw._mp_context(("rodmag.app.designs",)) is ctx
+    assert seen == [[sw.__name__, "rodmag.app.designs"]]
