@@ -775,10 +775,15 @@ class Network:
         # per-rod constants, broadcast to the elements
         rod_of = self._rod_of.array
         stiffness = {}  # one per distinct (section, material): a lattice repeats a few
-        per_rod = [stiffness.get((r.section, r.material))
-                   or stiffness.setdefault((r.section, r.material),
-                                           stiffness_from(r.section, r.material))
-                   for r in self.rods]
+        by_id = {}  # ... and mostly the same objects: found by identity without hashing them
+        per_rod = []
+        for r in self.rods:
+            c = by_id.get((id(r.section), id(r.material)))
+            if c is None:
+                key = (r.section, r.material)
+                c = stiffness.get(key) or stiffness.setdefault(key, stiffness_from(*key))
+                by_id[(id(r.section), id(r.material))] = c
+            per_rod.append(c)
         factor = np.where(self._rigid.array, RIGID_ZONE_FACTOR, 1.0)[:, None]
         CN = factor * np.array([c[0] for c in per_rod])[rod_of]
         CM = factor * np.array([c[1] for c in per_rod])[rod_of]
@@ -794,10 +799,11 @@ class Network:
         M = np.array([r.magnetization for r in self.rods])[rod_of]
         is_global = np.array([r.magnetization_frame == "global" for r in self.rods])[rod_of]
         # material components of a global magnetization: resolve it in the midpoint triad
+        # (Da exp(psi0 / 2))^T M, as two matrix-vector products
         half = exp_so3_many(0.5 * psi0[is_global])
-        Dm = np.einsum("eij,ejk->eik", Da[is_global], half)
         Mhat = M.copy()
-        Mhat[is_global] = np.einsum("eji,ej->ei", Dm, M[is_global])
+        Mhat[is_global] = np.einsum("eji,ej->ei", half,
+                                    np.einsum("eji,ej->ei", Da[is_global], M[is_global]))
         mc = area[:, None] * Mhat
         axial = np.zeros(n_el)
         if magnetic_model == "continuum":

@@ -268,10 +268,19 @@ def exp_so3_many(psi) -> np.ndarray:
     ts = np.where(small, 1.0, t)
     a = np.where(small, 1.0 - s / 6.0 + s * s / 120.0, np.sin(ts) / ts)
     b = np.where(small, 0.5 - s / 24.0 + s * s / 720.0, (1.0 - np.cos(ts)) / ts**2)
-    K = np.zeros((psi.shape[0], 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -psi[:, 2], psi[:, 1], -psi[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = psi[:, 2], -psi[:, 1], psi[:, 0]
-    return np.eye(3)[None] + a[:, None, None] * K + b[:, None, None] * (K @ K)
+    # I + a K + b K^2 with K = skew(psi) and K^2 = psi psi^T - s I, without a matrix product
+    out = b[:, None, None] * psi[:, :, None] * psi[:, None, :]
+    d = 1.0 - b * s
+    for k in range(3):
+        out[:, k, k] += d
+    ap = a[:, None] * psi
+    out[:, 0, 1] -= ap[:, 2]
+    out[:, 0, 2] += ap[:, 1]
+    out[:, 1, 2] -= ap[:, 0]
+    out[:, 1, 0] += ap[:, 2]
+    out[:, 2, 0] -= ap[:, 1]
+    out[:, 2, 1] += ap[:, 0]
+    return out
 
 
 def log_so3(R) -> np.ndarray:
