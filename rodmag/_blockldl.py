@@ -102,7 +102,7 @@ _UNROLLED = (3, 2)
 
 
 @nb.njit(cache=True)
-def _block_numeric(b, Lp, tptr, tgt, indptr, amap, data, pad, padval, V, D, pivot_tol):
+def _block_numeric(b, Lp, tptr, tgt, indptr, amap, data, pad, pivot_rel, V, D):
     """Right-looking block LDL^T (the layout of the module docstring): the kernel of
     :func:`_block_numeric_b`, unrolled for the sizes of ``_UNROLLED``. Returns (bad, the
     infinity norm max_i sum_j |K_ij| of K (CSR indptr, data), found on the way)."""
@@ -113,23 +113,24 @@ def _block_numeric(b, Lp, tptr, tgt, indptr, amap, data, pad, padval, V, D, pivo
             s += abs(data[p])
         knorm = max(knorm, s)
     if b == 3:
-        bad = _block_numeric_b(3, Lp, tptr, tgt, amap, data, pad, padval, V, D, pivot_tol)
+        bad = _block_numeric_b(3, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
     elif b == 2:
-        bad = _block_numeric_b(2, Lp, tptr, tgt, amap, data, pad, padval, V, D, pivot_tol)
+        bad = _block_numeric_b(2, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
     else:
-        bad = _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, padval, V, D, pivot_tol)
+        bad = _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
     return bad, knorm
 
 
 @nb.njit(inline="always")
-def _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, padval, V, D, pivot_tol):
+def _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
     """Right-looking block LDL^T (the layout of the module docstring).
 
     data (nnz,) K's CSR values, amap (nnz,) their places in V (:func:`_block_assembly`),
-    pad the places of the padding rows' diagonal entries (set to ``padval`` > 0), V
-    ((G + nnz_blocks) * b * b,) float overwritten with L, D (G * b,) the pivots. Returns
-    -1, or the (padded) position of the first pivot with |D| <= pivot_tol (the factor is
-    then unusable)."""
+    pad the places of the padding rows' diagonal entries, V ((G + nnz_blocks) * b * b,)
+    float overwritten with L, D (G * b,) the pivots. With dmax the largest |K_ii|, the
+    padding rows' diagonal is dmax (positive, on K's scale; 1 if dmax is 0), and a pivot
+    vanishes at |D| <= pivot_rel * dmax. Returns -1, or the (padded) position of the first
+    vanished pivot (the factor is then unusable)."""
     G = Lp.shape[0] - 1
     bb = b * b
     V[:] = 0.0
@@ -137,6 +138,12 @@ def _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, padval, V, D, pivot_tol)
         a = amap[p]
         if a >= 0:
             V[a] += data[p]
+    dmax = 0.0  # K's diagonal: the diagonal blocks' (the padding entries are still 0)
+    for J in range(G):
+        for j in range(b):
+            dmax = max(dmax, abs(V[J * bb + j * b + j]))
+    pivot_tol = pivot_rel * dmax
+    padval = dmax if dmax > 0.0 else 1.0
     for a in pad:
         V[a] = padval
     cmax = 0
@@ -287,14 +294,14 @@ class BlockAnalysis:
         """Number of padding rows (G b - n)."""
         return self.G * self.b - self.n
 
-    def factor(self, indptr, data, pivot_tol: float, padval: float):
+    def factor(self, indptr, data, pivot_rel: float):
         """(V, D, bad, knorm): the block factor of the values ``data`` (K's CSR data, its
-        pattern's ``indptr``), the first vanished pivot's position (-1 if none) and K's
-        infinity norm."""
+        pattern's ``indptr``), the first pivot with |D| <= pivot_rel max |K_ii| (its
+        position, -1 if none) and K's infinity norm."""
         V = np.empty(self.n_values)
         D = np.empty(self.G * self.b)
         bad, knorm = _block_numeric(self.b, self.Lp, self.tptr, self.tgt, indptr, self.amap,
-                                    data, self.pad, padval, V, D, pivot_tol)
+                                    data, self.pad, pivot_rel, V, D)
         return V, D, bad, knorm
 
     def solve(self, V, D, rhs, out):

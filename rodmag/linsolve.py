@@ -1207,12 +1207,10 @@ def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None):
     if kernel not in _KERNELS:
         raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
     data = np.ascontiguousarray(K.data, dtype=float)
-    dmax = float(np.abs(data[sym.diag_pos]).max()) if sym.diag_pos.size else 0.0
-    if kernel == "blocked":
-        # the padding rows' pivots: positive, on the scale of K's diagonal
-        L, D, bad, knorm = sym.block.factor(K.indptr, data, _PIVOT_TOL * dmax,
-                                            dmax if dmax > 0.0 else 1.0)
+    if kernel == "blocked":  # it finds max |K_ii| itself
+        L, D, bad, knorm = sym.block.factor(K.indptr, data, _PIVOT_TOL)
         return None if bad >= 0 else LDLFactor(K, sym, L, D, kernel, knorm)
+    dmax = float(np.abs(data[sym.diag_pos]).max()) if sym.diag_pos.size else 0.0
     D = np.empty(n)
     if kernel == "supernodal":
         sym.supernodes()
