@@ -780,8 +780,8 @@ class Network:
         for r in self.rods:
             c = by_id.get((id(r.section), id(r.material)))
             if c is None:
-                key = (r.section, r.material)
-                c = stiffness.get(key) or stiffness.setdefault(key, stiffness_from(*key))
+                pair = (r.section, r.material)
+                c = stiffness.get(pair) or stiffness.setdefault(pair, stiffness_from(*pair))
                 by_id[(id(r.section), id(r.material))] = c
             per_rod.append(c)
         factor = np.where(self._rigid.array, RIGID_ZONE_FACTOR, 1.0)[:, None]

@@ -142,6 +142,25 @@ def test_storage_grows_and_element_arrays_follow_the_network():
         np.testing.assert_array_equal(p, q)
 
 
+def test_the_element_arrays_are_built_once_per_network_and_model():
+    net = rm.Network()
+    a, b, c = net.add_nodes([[0, 0, 0], [10e-3, 0, 0], [10e-3, 8e-3, 0]])
+    secs = _sections()
+    net.add_rods([a, b], [b, c], section=[secs[0], secs[1]], material=MAT, elements=3)
+    first = net._shared_element_arrays("continuum")
+    assert net._shared_element_arrays("continuum") is first  # kept, not rebuilt
+    rot = net._shared_element_arrays("rotation")
+    assert rot is not first and net._shared_element_arrays("rotation") is rot
+    # two rods of equal (but distinct) sections and materials get the same stiffness
+    d = net.add_node([0, 8e-3, 0])
+    net.add_rod(c, d, section=rm.RectSection(width=0.5e-3, depth=1e-3),
+                material=rm.Material.from_young_poisson(2.0e6, 0.45), elements=3)
+    grown = net._shared_element_arrays("continuum")
+    assert grown is not first and grown.connectivity.shape[0] == 9
+    cn = grown.stretch_shear_stiffness
+    np.testing.assert_array_equal(cn[6:9], cn[0:3])
+
+
 def test_solves_and_sensitivities_leave_the_kept_element_arrays_alone():
     """Systems read the network's kept element arrays without copying them: solving,
     path following and sensitivities must not write into them."""
