@@ -2,12 +2,16 @@
 
 A rod tangent's rows come in groups with one sparsity pattern each (the free DOFs of a
 node: ``linsolve._supervariables``). Ordered, eliminated and stored by group, L is a block
-matrix of dense b x b blocks (b the largest group; smaller groups are padded with
-decoupled rows whose diagonal is a positive constant), and the factorisation becomes a
+matrix of dense b x b blocks (b the commonest group size: larger groups are split into
+groups of b rows, smaller ones padded with decoupled rows whose diagonal is max |K_ii|),
+and the factorisation becomes a
 right-looking block LDL^T with every block's place found once per pattern
 (:class:`BlockAnalysis`): the numeric kernel :func:`_block_numeric` is a flat sweep of
 dense b x b products over precomputed targets, without the simplicial kernel's scattered
-single-entry updates (S4: 4-6x faster, ``benchmarks/bench_linsolve.py``).
+single-entry updates (S4's tangent: 0.45 against 0.97 ms a factorisation,
+``benchmarks/bench_linsolve.py``). A pattern must be structurally symmetric (every entry's
+mirror present) for the block analysis to exist; ``linsolve`` uses the simplicial kernel
+for one that is not.
 
 Within a diagonal block the pivots are eliminated in order, so D holds the scalar pivots
 of L D L^T in this (block) order and Sylvester's law gives the inertia as for the scalar
@@ -54,19 +58,37 @@ def _block_targets(Lp, Li):
                 if p == q:
                     tgt[k] = Ip
                     continue
-                while Li[t] != Ip:
+                end = Lp[Iq + 1]
+                while t < end and Li[t] != Ip:
                     t += 1
-                    if t >= Lp[Iq + 1]:
-                        raise ValueError("block structure of L is not closed")
+                if t == end:
+                    raise ValueError("block structure of L is not closed")
                 tgt[k] = G + t
     return tptr, tgt
 
 
+@nb.njit(inline="always")
+def _find_block(Lp, Li, row_blk, J):
+    """The place t of row ``row_blk`` in block column J (Li[t] == row_blk), or -1."""
+    lo = Lp[J]
+    hi = Lp[J + 1]
+    while lo < hi:  # binary search (rows increasing)
+        mid = (lo + hi) // 2
+        if Li[mid] < row_blk:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo if lo < Lp[J + 1] and Li[lo] == row_blk else -1
+
+
 @nb.njit(cache=True)
 def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
-    """(nnz,) int64: the place in V of every entry of K's CSR data (-1 for the upper
-    triangle's off-diagonal blocks, which the symmetric factorisation does not read);
-    gpos (n,) the group position of each row, local (n,) its row within the group."""
+    """(amap, ok): amap (nnz,) int64 the place in V of every entry of K's CSR data (-1 for
+    the upper triangle's off-diagonal blocks, which the symmetric factorisation does not
+    read); gpos (n,) the group position of each row, local (n,) its row within the group.
+    ok is False when some entry has no block in L's structure (or an upper entry no
+    mirror): a pattern that is not structurally symmetric, which the blocked kernel would
+    misread."""
     G = Lp.shape[0] - 1
     bb = b * b
     amap = np.empty(indices.shape[0], np.int64)
@@ -80,31 +102,27 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
                 amap[p] = J * bb + li * b + local[j]
             elif row_blk < J:
                 amap[p] = -1
+                if _find_block(Lp, Li, J, row_blk) < 0:
+                    return amap, False
             else:
-                lo = Lp[J]
-                hi = Lp[J + 1] - 1
-                while lo < hi:  # binary search of row_blk in block column J
-                    mid = (lo + hi) // 2
-                    if Li[mid] < row_blk:
-                        lo = mid + 1
-                    else:
-                        hi = mid
-                amap[p] = (G + lo) * bb + li * b + local[j]
-    return amap
+                t = _find_block(Lp, Li, row_blk, J)
+                if t < 0:
+                    return amap, False
+                amap[p] = (G + t) * bb + li * b + local[j]
+    return amap, True
 
 
-#: block sizes the numeric factorisation has kernels of its own for (the planar tangent's
-#: x, y, theta and its positions' x, y): for a constant b LLVM unrolls the b x b products
-#: (S4's tangent: the kernel 0.30 against 0.50 ms; its position tangent: a factorisation
-#: 0.19 against 0.32 ms), at about 1.2 s of compilation each on a cold cache; other sizes
-#: (b = 6 in 3D) run the generic kernel
-_UNROLLED = (3, 2)
+# Unrolled sizes: the numeric factorisation has kernels of its own for b = 3 and 2 (the
+# planar tangent's x, y, theta and its positions' x, y; the solve for b = 3 only): for a
+# constant b LLVM unrolls the b x b products (S4's tangent: the kernel 0.30 against 0.50 ms;
+# its position tangent: a factorisation 0.19 against 0.32 ms), at about 1.2 s of
+# compilation each on a cold cache; other sizes (b = 6 in 3D) run the generic kernel.
 
 
 @nb.njit(cache=True)
 def _block_numeric(b, Lp, tptr, tgt, indptr, amap, data, pad, pivot_rel, V, D):
     """Right-looking block LDL^T (the layout of the module docstring): the kernel of
-    :func:`_block_numeric_b`, unrolled for the sizes of ``_UNROLLED``. Returns (bad, the
+    :func:`_block_numeric_b`, unrolled for b = 3 and 2. Returns (bad, the
     infinity norm max_i sum_j |K_ij| of K (CSR indptr, data), found on the way)."""
     knorm = 0.0
     for i in range(indptr.shape[0] - 1):
@@ -184,11 +202,11 @@ def _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
                 ot = tgt[q0] * bb
                 q0 += 1
                 for r in range(b):
-                    for s in range(b):
+                    for c2 in range(b):
                         acc = 0.0
                         for k in range(b):
-                            acc += V[op + r * b + k] * W[ow + s * b + k]
-                        V[ot + r * b + s] -= acc
+                            acc += V[op + r * b + k] * W[ow + c2 * b + k]
+                        V[ot + r * b + c2] -= acc
     return -1
 
 
@@ -261,10 +279,12 @@ class BlockAnalysis:
     g_pinv : (G,) int
         New position of each group (a fill-reducing order of the group graph, its
         elimination tree postordered).
-    block_pattern : (Ap, Ai)
-        The upper triangle of the group graph in the new order, by columns (CSC, rows
-        sorted), and ``etree``, ``rows``: its ``_ldl_symbolic`` and ``_ldl_rows``.
-    indptr, indices : K's CSR pattern (int64, int32).
+    etree, rows : tuples
+        ``linsolve._ldl_symbolic`` (parent, Lp) and ``linsolve._ldl_rows`` (Li, ...) of the
+        upper triangle of the group graph in the new order: the block structure of L.
+    indptr, indices : K's CSR pattern (int64, int32), structurally symmetric.
+
+    Raises ValueError when the pattern is not structurally symmetric (``_block_assembly``).
     """
 
     def __init__(self, group, g_pinv, etree, rows, indptr, indices):
@@ -282,7 +302,11 @@ class BlockAnalysis:
         self.slot = gpos * self.b + local
         bb = self.b * self.b
         self.tptr, self.tgt = _block_targets(self.Lp, self.Li)
-        self.amap = _block_assembly(indptr, indices, gpos, local, self.Lp, self.Li, self.b)
+        self.amap, ok = _block_assembly(indptr, indices, gpos, local, self.Lp, self.Li,
+                                        self.b)
+        if not ok:
+            raise ValueError("the pattern is not structurally symmetric: an entry has no "
+                             "mirror in the block structure")
         pos = np.asarray(g_pinv, np.int64)
         self.pad = np.array([pos[g] * bb + (b_ * self.b + b_)
                              for g in range(self.G) for b_ in range(counts[g], self.b)],

@@ -882,11 +882,14 @@ def _postordered(indptr, indices, pinv, like):
 
 def _block_analysis(indptr, indices, like, max_padding=None):
     """The node-blocked analysis of a symmetric CSR pattern (``rodmag._blockldl``), or None
-    when its rows have no groups (every supervariable one row) or the padding to the
-    largest group would exceed ``max_padding`` (default ``_MAX_PADDING``) of the rows.
+    when its rows have no groups (every supervariable one row), the padding to the
+    commonest group size would exceed ``max_padding`` (default ``_MAX_PADDING``) of the
+    rows, or the pattern is not structurally symmetric.
     The groups are ordered by MMD on their graph (as ``_fill_reducing_order`` orders them
     for the scalar kernels) and postordered."""
     n = indptr.shape[0] - 1
+    if n == 0:
+        return None
     group = _supervariables(indptr, indices)
     first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
     counts = np.diff(np.r_[first, n])
@@ -909,7 +912,10 @@ def _block_analysis(indptr, indices, like, max_padding=None):
     Ap, Ai, _, _ = _permuted_upper(gp, gi, g_pinv, like, False)
     etree = _ldl_symbolic(G, Ap, Ai)
     rows = _ldl_rows(G, Ap, Ai, *etree)
-    return BlockAnalysis(group, g_pinv, etree, rows, indptr, indices)
+    try:
+        return BlockAnalysis(group, g_pinv, etree, rows, indptr, indices)
+    except ValueError:  # not structurally symmetric: the simplicial kernel reads it right
+        return None
 
 
 def _same_array(a, b) -> bool:
@@ -976,7 +982,8 @@ class _Symbolic:
             ip, ix = self._csr()
             self._block = _block_analysis(ip, ix, self._like, max_padding=np.inf)
             if self._block is None:
-                raise ValueError("the pattern has no groups of rows for the blocked kernel")
+                raise ValueError("the pattern has no groups of rows (or is not structurally "
+                                 "symmetric) for the blocked kernel")
         return self._block
 
     def _csr(self):
@@ -1084,9 +1091,9 @@ class LDLFactor:
     (n, k) b; ``negative_pivots`` = number of negative eigenvalues of K (its inertia).
 
     ``kernel`` says how L is held: "supernodal" (``_sn_numeric``: Lx, dense blocks by
-    supernode), "blocked" (``rodmag._blockldl``: dense b x b blocks by group of rows, D
-    with the padding rows' positive pivots) or "simplicial" (``_ldl_numeric``: Li, Lx by
-    columns).
+    supernode), "blocked" (``rodmag._blockldl``: dense b x b blocks by group of rows; D
+    then has G b entries, the padding rows' positive pivots included, not n) or
+    "simplicial" (``_ldl_numeric``: Li, Lx by columns).
     """
 
     def __init__(self, K, sym: _Symbolic, L, D, kernel: str = "supernodal",

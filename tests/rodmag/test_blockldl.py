@@ -220,3 +220,47 @@ def test_targets_fail_loudly_on_a_structure_that_is_not_closed():
     Li = np.array([1, 2], np.int32)
     with pytest.raises(ValueError, match="not closed"):
         bl._block_targets(Lp, Li)
+
+
+def test_edge_patterns_an_empty_matrix_a_large_group_and_a_one_sided_entry(monkeypatch):
+    _fresh(monkeypatch)
+    empty = np.empty(0, np.int32)
+    assert ls._block_analysis(np.zeros(1, np.int64), empty, empty) is None  # n = 0
+    # two nodes with one pattern (a single-element rod): a 6-row group split into two of 3
+    A = np.kron(np.array([[4.0, 1.0], [1.0, 4.0]]), np.ones((3, 3)) + 3.0 * np.eye(3))
+    B = np.zeros((15, 15))
+    B[:6, :6] = A
+    B[6:, 6:] = np.kron(4.0 * np.eye(3) + np.eye(3, k=1) + np.eye(3, k=-1),
+                        np.ones((3, 3)) + 3.0 * np.eye(3))
+    B[0:6, 6:9] = B[6:9, 0:6] = 0.5  # both nodes of the rod joined to the third node
+    K = sp.csr_matrix(B)
+    K.sort_indices()
+    assert np.bincount(ls._supervariables(K.indptr, K.indices)).max() > 3
+    f = ls._ldl(K)
+    assert f.kernel == "blocked" and f._sym.block.b == 3 and f._sym.block.G == 5
+    rhs = np.arange(15.0)
+    assert np.allclose(f.solve(rhs), np.linalg.solve(B, rhs), rtol=1e-12, atol=1e-12)
+    # an entry stored on one side only (an explicit zero whose mirror is absent): where it
+    # falls in the block order's lower triangle it has no block in L's structure, the
+    # pattern is refused and the simplicial kernel (which reads the upper triangle) takes
+    # it; where it falls in the upper one it is never read. Either way the solve is right.
+    K0, _ = _block_matrix(4, 3, "spd", seed=3)
+    D = K0.toarray()
+    i, j = np.argwhere(np.triu(D == 0.0, 1))[0]
+    rows, cols = K0.nonzero()
+    data = np.asarray(K0[rows, cols]).ravel()
+    kernels = []
+    for r, c in ((i, j), (j, i)):
+        _fresh(monkeypatch)
+        Ko = sp.csr_matrix((np.r_[data, 0.0], (np.r_[rows, r], np.r_[cols, c])),
+                           shape=D.shape)
+        Ko.sort_indices()
+        assert Ko.nnz == K0.nnz + 1
+        sym = ls._symbolic(Ko)
+        kernels.append(sym.kernel)
+        if sym.kernel == "simplicial":
+            with pytest.raises(ValueError, match="structurally symmetric"):
+                _ = sym.block
+        rhs = np.ones(48)
+        assert np.allclose(ls.factorize(Ko).solve(rhs), np.linalg.solve(D, rhs), rtol=1e-10)
+    assert "simplicial" in kernels  # one of the two was refused
