@@ -1184,11 +1184,15 @@ def _mp_context(preload=()):
 
 def _evaluator_module(task_fn) -> tuple:
     """The module of a task reference (``_task_reference``: an import path or a function)
-    for the forkserver to import once: every worker imports it anyway, after it was
-    resolved, and so allowed, here; none for ``__main__`` (not importable by name)."""
+    for the forkserver to import once, when it is one of this package's own (the lattice
+    evaluator, which loads the engine). Nothing else: the server imports a name with its
+    own ``sys.path`` (it could find another module of that name than the one resolved
+    here) and once for its life (it would keep a module edited and reloaded since), while
+    each worker imports the user's module itself, as resolved."""
     name = (task_fn.split(":")[0] if isinstance(task_fn, str)
             else getattr(task_fn, "__module__", None))
-    return (name,) if isinstance(name, str) and name and name != "__main__" else ()
+    own = isinstance(name, str) and name.startswith("rodmag.")
+    return (name,) if own else ()
 
 
 def sweep(

@@ -379,9 +379,13 @@ def test_the_forkserver_preloads_the_evaluators_module(monkeypatch):
 
     assert sw._evaluator_module("rodmag.app.designs:evaluate") == ("rodmag.app.designs",)
     assert sw._evaluator_module(designs.evaluate) == ("rodmag.app.designs",)
+    # a user's module is imported by each worker as resolved, never by the server
+    assert sw._evaluator_module("my_evaluators:evaluate") == ()
+    assert sw._evaluator_module("rodmagic:evaluate") == ()
 
     def local(params):
         return params
+    assert sw._evaluator_module(local) == ()  # this test module: not the package's
     local.__module__ = "__main__"
     assert sw._evaluator_module(local) == ()
     if "forkserver" not in multiprocessing.get_all_start_methods():
