@@ -12,9 +12,9 @@ lower, no explicit zeros), the median CPU time (``time.process_time``) of one
 factorisation with ``_ldl``'s own overhead and of one solve (backward-error check
 included) for each kernel, each kernel's factorisation time over the simplicial one's,
 the factor's memory (values and indices: for the blocked kernel its blocks, padding
-included, and the per-pattern update targets) and the process's peak RSS at the end of the
-size. The load average is printed first and last: the machine is shared, compare the
-ratios.
+included, and the per-pattern update targets and assembly map) and the process's peak RSS
+at the end of the size. The load average is printed first and last: the machine is
+shared, compare the ratios.
 
 Usage::
 
@@ -89,7 +89,7 @@ def time_size(n: int, repeats: int) -> dict:
         mb={"simplicial": (sym.nnz_L * 12 + sym.n * 8) * mb,
             "supernodal": (sym.nnz_Lx * 8 + sym.n * 8) * mb,
             "blocked": (blk.n_values * 8 + blk.G * blk.b * 8 + blk.Li.size * 4
-                        + blk.tgt.size * 4) * mb},
+                        + blk.tgt.size * 4 + blk.tptr.size * 8 + blk.amap.size * 8) * mb},
         rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2.0**20,
         repeats=repeats, default=sym.kernel)
 

@@ -188,19 +188,18 @@ def _compile_elements() -> None:
 
 
 def _compile_factorisation() -> None:
-    """The factorisation's kernels (analysis, node-blocked LDL^T, solve, backward-error
-    check) on small SPD matrices with 3 and 2 rows a node, the index types of a System's
-    tangents (int32 CSR), and nothing else."""
+    """The factorisation's kernels (analysis, node-blocked LDL^T with its branches for
+    every block size, solve, backward-error check) on a small SPD matrix with 3 rows a
+    node and the index types of a System's tangents (int32 CSR), and nothing else."""
     import numpy as np
     import scipy.sparse as sp
 
     from rodmag.linsolve import factorize
 
     chain = 4.0 * np.eye(4) + np.eye(4, k=1) + np.eye(4, k=-1)
-    for b in (3, 2):  # a planar tangent's x, y, theta; its positions' x, y
-        K = sp.csr_matrix(np.kron(chain, np.ones((b, b)) + b * np.eye(b)))
-        K.sort_indices()
-        factorize(K).solve(np.ones(K.shape[0]))
+    K = sp.csr_matrix(np.kron(chain, np.ones((3, 3)) + 3.0 * np.eye(3)))
+    K.sort_indices()
+    factorize(K).solve(np.ones(K.shape[0]))
 
 
 def _compile_planar() -> None:
