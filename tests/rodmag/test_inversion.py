@@ -48,28 +48,36 @@ def test_small_strain_has_no_warning():
     assert res.converged and res.warnings == ()
 
 
-
 def _counted_strains(monkeypatch):
+    """solver with strain_warnings recording the strains it was handed (None: it computes
+    them) and element_strains counting its passes."""
     from rodmag import solver
 
-    calls = []
+    calls, handed = [], []
     original = solver.element_strains
     monkeypatch.setattr(solver, "element_strains", lambda *a: calls.append(1) or original(*a))
-    return solver, calls
+    warnings = solver.strain_warnings
+
+    def recorded(system, state, strains=None):
+        handed.append(strains)
+        return warnings(system, state, strains)
+
+    monkeypatch.setattr(solver, "strain_warnings", recorded)
+    return solver, calls, handed, warnings
 
 
 def test_the_warnings_reuse_the_last_strains_and_equal_fresh_ones(monkeypatch):
-    solver, calls = _counted_strains(monkeypatch)
+    solver, calls, handed, warnings = _counted_strains(monkeypatch)
     res = rm.solve(_pulled(0.8 * EA).network)
     assert res.converged and calls == []  # the solve computed no strains of its own
-    fresh = solver.strain_warnings(res.system, res.state)
+    assert len(handed) == 1 and handed[0] is res.system._strains
+    fresh = warnings(res.system, res.state)
     assert calls == [1] and fresh == res.warnings and "axial strain 0.8" in fresh[0]
 
 
 def test_after_a_failed_increment_the_kept_state_gets_fresh_strains(monkeypatch):
-    solver, calls = _counted_strains(monkeypatch)
+    solver, calls, handed, warnings = _counted_strains(monkeypatch)
     res = rm.solve(_pulled(-1e6).network)  # the last increments fail (inversion)
     assert not res.converged and res.system._strains_of is not res.state
-    n = len(calls)
-    assert n >= 1  # the warnings of the kept state were computed, not taken over
-    assert solver.strain_warnings(res.system, res.state) == res.warnings
+    assert handed == [None]  # the warnings of the kept state were computed afresh
+    assert warnings(res.system, res.state) == res.warnings

@@ -142,7 +142,13 @@ def test_storage_grows_and_element_arrays_follow_the_network():
         np.testing.assert_array_equal(p, q)
 
 
-def test_the_element_arrays_are_built_once_per_network_and_model():
+def test_the_element_arrays_are_built_once_per_network_and_model(monkeypatch):
+    from rodmag import network as network_module
+
+    made = []
+    original = network_module.stiffness_from
+    monkeypatch.setattr(network_module, "stiffness_from",
+                        lambda sec, mat: made.append((sec, mat)) or original(sec, mat))
     net = rm.Network()
     a, b, c = net.add_nodes([[0, 0, 0], [10e-3, 0, 0], [10e-3, 8e-3, 0]])
     secs = _sections()
@@ -155,10 +161,12 @@ def test_the_element_arrays_are_built_once_per_network_and_model():
     d = net.add_node([0, 8e-3, 0])
     net.add_rod(c, d, section=rm.RectSection(width=0.5e-3, depth=1e-3),
                 material=rm.Material.from_young_poisson(2.0e6, 0.45), elements=3)
+    made.clear()
     grown = net._shared_element_arrays("continuum")
     assert grown is not first and grown.connectivity.shape[0] == 9
     cn = grown.stretch_shear_stiffness
     np.testing.assert_array_equal(cn[6:9], cn[0:3])
+    assert len(made) == 2  # one per distinct (section, material): the equal pair shares one
 
 
 def test_solves_and_sensitivities_leave_the_kept_element_arrays_alone():
