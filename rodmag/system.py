@@ -530,6 +530,7 @@ class System:
         the residuals are then (n_el, 6) on the local DOFs ``PLANAR_LOCAL_DOFS`` (their
         global DOFs in ``_fe_dofs``, as after every call)."""
         parallel = self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS
+        self._strains_of = None  # until the kernel below has filled _strains
         if not full and (self._planar if planar is None else planar and self._planar):
             fe, ke, ke_dofs, fe_dofs = (self._fe_planar, self._ke, self._ke_dofs,
                                         self._edofs_planar)
