@@ -120,23 +120,14 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
 
 
 @nb.njit(cache=True)
-def _block_numeric(b, Lp, tptr, tgt, indptr, amap, data, pad, pivot_rel, V, D):
+def _block_numeric(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
     """Right-looking block LDL^T (the layout of the module docstring): the kernel of
-    :func:`_block_numeric_b`, unrolled for b = 3 and 2. Returns (bad, the
-    infinity norm max_i sum_j |K_ij| of K (CSR indptr, data), found on the way)."""
-    knorm = 0.0
-    for i in range(indptr.shape[0] - 1):
-        s = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            s += abs(data[p])
-        knorm = max(knorm, s)
+    :func:`_block_numeric_b`, unrolled for b = 3 and 2. Returns its ``bad``."""
     if b == 3:
-        bad = _block_numeric_b(3, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
-    elif b == 2:
-        bad = _block_numeric_b(2, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
-    else:
-        bad = _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
-    return bad, knorm
+        return _block_numeric_b(3, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+    if b == 2:
+        return _block_numeric_b(2, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+    return _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
 
 
 @nb.njit(inline="always")
@@ -318,15 +309,14 @@ class BlockAnalysis:
         """Number of padding rows (G b - n)."""
         return self.G * self.b - self.n
 
-    def factor(self, indptr, data, pivot_rel: float):
-        """(V, D, bad, knorm): the block factor of the values ``data`` (K's CSR data, its
-        pattern's ``indptr``), the first pivot with |D| <= pivot_rel max |K_ii| (its
-        position, -1 if none) and K's infinity norm."""
+    def factor(self, data, pivot_rel: float):
+        """(V, D, bad): the block factor of the values ``data`` (K's CSR data) and the
+        first pivot with |D| <= pivot_rel max |K_ii| (its position, -1 if none)."""
         V = np.empty(self.n_values)
         D = np.empty(self.G * self.b)
-        bad, knorm = _block_numeric(self.b, self.Lp, self.tptr, self.tgt, indptr, self.amap,
-                                    data, self.pad, pivot_rel, V, D)
-        return V, D, bad, knorm
+        bad = _block_numeric(self.b, self.Lp, self.tptr, self.tgt, self.amap, data,
+                             self.pad, pivot_rel, V, D)
+        return V, D, bad
 
     def solve(self, V, D, rhs, out):
         """out (n,) = K^-1 rhs (rhs (n,) contiguous float, out not rhs)."""

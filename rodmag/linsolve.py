@@ -1096,20 +1096,21 @@ class LDLFactor:
     "simplicial" (``_ldl_numeric``: Li, Lx by columns).
     """
 
-    def __init__(self, K, sym: _Symbolic, L, D, kernel: str = "supernodal",
-                 knorm: float | None = None):
+    def __init__(self, K, sym: _Symbolic, L, D, kernel: str = "supernodal"):
         self.K = K
         self.shape = K.shape
         self._sym = sym
         self._L = L
         self.kernel = kernel
-        self.supernodal = kernel == "supernodal"
         self.D = D
         self.negative_pivots = int(np.count_nonzero(D < 0.0))
         self._fallback = None
-        #: |K| (inf norm) of the backward-error check; ``knorm`` when the kernel found it
-        self._Knorm = (knorm if knorm is not None else
-                       _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0)
+        self._Knorm = _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0
+
+    @property
+    def supernodal(self) -> bool:
+        """True for a supernodal factor (``kernel``)."""
+        return self.kernel == "supernodal"
 
     def __del__(self):
         # hand the values to the next factorisation of this pattern, unless something
@@ -1215,8 +1216,8 @@ def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None):
         raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
     data = np.ascontiguousarray(K.data, dtype=float)
     if kernel == "blocked":  # it finds max |K_ii| itself
-        L, D, bad, knorm = sym.block.factor(K.indptr, data, _PIVOT_TOL)
-        return None if bad >= 0 else LDLFactor(K, sym, L, D, kernel, knorm)
+        L, D, bad = sym.block.factor(data, _PIVOT_TOL)
+        return None if bad >= 0 else LDLFactor(K, sym, L, D, kernel)
     dmax = float(np.abs(data[sym.diag_pos]).max()) if sym.diag_pos.size else 0.0
     D = np.empty(n)
     if kernel == "supernodal":
