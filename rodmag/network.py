@@ -778,11 +778,12 @@ class Network:
         by_id = {}  # ... and mostly the same objects: found by identity without hashing them
         per_rod = []
         for r in self.rods:
-            c = by_id.get((id(r.section), id(r.material)))
+            ids = (id(r.section), id(r.material))
+            c = by_id.get(ids)
             if c is None:
                 pair = (r.section, r.material)
-                c = stiffness.get(pair) or stiffness.setdefault(pair, stiffness_from(*pair))
-                by_id[(id(r.section), id(r.material))] = c
+                c = by_id[ids] = (stiffness.get(pair)
+                                  or stiffness.setdefault(pair, stiffness_from(*pair)))
             per_rod.append(c)
         factor = np.where(self._rigid.array, RIGID_ZONE_FACTOR, 1.0)[:, None]
         CN = factor * np.array([c[0] for c in per_rod])[rod_of]
