@@ -1104,8 +1104,19 @@ class LDLFactor:
         self.kernel = kernel
         self.D = D
         self.negative_pivots = int(np.count_nonzero(D < 0.0))
+        #: every pivot positive (K is positive definite, Sylvester's law): the factor is a
+        #: completed Cholesky factor, whose solves are backward stable without a check
+        self.positive_definite = bool(np.count_nonzero(D > 0.0) == D.size)
         self._fallback = None
-        self._Knorm = _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0
+        self._Knorm_value = None
+
+    @property
+    def _Knorm(self) -> float:
+        """|K| (inf norm), for the backward-error check; computed on first use."""
+        if self._Knorm_value is None:
+            K = self.K
+            self._Knorm_value = _max_row_abs_sum(K.indptr, K.data) if K.nnz else 0.0
+        return self._Knorm_value
 
     @property
     def supernodal(self) -> bool:
@@ -1147,11 +1158,25 @@ class LDLFactor:
         return X
 
     def solve(self, b):
-        """x (n,) or (n, k) with K x = b. Each column's backward error is checked; one
-        refinement step if it is too large, then SuperLU (``_BACKWARD_TOL``)."""
+        """x (n,) or (n, k) with K x = b.
+
+        A factor with positive pivots only (``positive_definite``) is a Cholesky factor
+        ``L D^1/2`` that ran to completion, and its solves are backward stable whatever
+        K's condition: ``(K + dK) x = b`` with ``|dK| <= g (|L| D |L^T|)``, g = (3c + 1) u
+        (1 - (3c + 1) u)^-1 for c the largest column count of L (Higham, *Accuracy and
+        Stability of Numerical Algorithms*, 2nd ed., Thms. 10.3-10.4; each entry of
+        ``|L| D |L^T|`` is at most sqrt(K_ii K_jj) by Cauchy-Schwarz). Such solves are
+        not checked (``benchmarks``: 1.1 ms of S4's 18). Otherwise (an indefinite K, where
+        LDL^T without pivoting has no such bound) each column's backward error is checked;
+        one refinement step if it is too large, then SuperLU (``_BACKWARD_TOL``).
+        """
         b = np.ascontiguousarray(b, dtype=float)
         B = b.reshape(b.shape[0], -1)
         n, k = B.shape
+        if self.positive_definite:
+            if k == 1:
+                return self._apply1(b.reshape(n), np.empty(n)).reshape(b.shape)
+            return self._apply(B).reshape(b.shape)
         X = np.empty(B.shape)
         x = X[:, 0] if k == 1 else np.empty(n)  # X's own memory when one column
         r = np.empty(n)

@@ -509,10 +509,12 @@ def test_residual_kernel_matches_scipy():
 
 @pytest.mark.parametrize("columns", [1, 3])
 def test_checked_solves_refine_then_hand_over(monkeypatch, columns):
-    """A factor made slightly wrong is refined (no SuperLU), a badly wrong one and a
-    non-finite one hand the solve to SuperLU; the solutions are right either way."""
+    """A factor of an indefinite K made slightly wrong is refined (no SuperLU), a badly
+    wrong one and a non-finite one hand the solve to SuperLU; the solutions are right
+    either way."""
     _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
-    K, _ = _block_matrix(6, 3, "spd", seed=4)
+    K, neg = _block_matrix(6, 3, "dominant", seed=4)
+    assert neg > 0  # indefinite: its solves are checked
     rng = np.random.default_rng(6)
     B = rng.normal(size=(K.shape[0], columns)).squeeze()
     exact = spla.splu(K.tocsc()).solve(B)
@@ -616,3 +618,47 @@ def test_simplicial_kernel_on_the_row_structure_equals_the_etree_walk(case):
     # every factor of the pattern shares the one row structure
     f1, f2 = ls._ldl(K, supernodal=False), ls._ldl(K, supernodal=False)
     assert f1._L[1] is f2._L[1]
+
+
+@pytest.mark.parametrize("kernel", ls._KERNELS)
+def test_positive_definite_solves_are_backward_stable_unchecked(monkeypatch, kernel):
+    """A factor with positive pivots only skips the backward-error check (Cholesky's
+    backward stability, ``LDLFactor.solve``); its solves still meet ``_BACKWARD_TOL``, on
+    random SPD matrices, on one made ill-conditioned (cond > 1e12) by a symmetric scaling,
+    and on rod tangents (a slender cantilever's; a grid network's at its equilibrium). An indefinite
+    factor is checked."""
+    _fresh(monkeypatch)
+    calls = []
+    check = ls._backward_ok
+    monkeypatch.setattr(ls, "_backward_ok", lambda *a: calls.append(1) or check(*a))
+    K0, _ = _block_matrix(6, 3, "spd", seed=2)
+    s = np.logspace(0, 6.0, K0.shape[0])[np.random.default_rng(3).permutation(K0.shape[0])]
+    K1 = sp.csr_matrix(sp.diags(s) @ K0 @ sp.diags(s))
+    K1.sort_indices()
+    sec = rm.Section(area=1e-8, I2=1e-17, I3=1e-17, J=2e-17)  # L / r ~ 2e4
+    c = rm.cantilever(1.0, sec, rm.Material(shear_modulus=3e5, bulk_modulus=3e8),
+                      elements=200)
+    S = rm.System(c.network)
+    K2 = S.evaluate(S.initial_state(), 0.0)[1]
+    res = rm.solve(_grid_network(), rm.UniformField([0.0, 0.05, 0.0]))
+    assert res.converged
+    K3 = res.system.evaluate(res.state, 1.0)[1]
+    rng = np.random.default_rng(5)
+    for K in (K0, K1, K2, K3):
+        f = ls._ldl(K, kernel=kernel)
+        assert f.positive_definite and f.negative_pivots == 0
+        B = rng.normal(size=(K.shape[0], 2))
+        for b in (B[:, 0], B):
+            x = f.solve(b).reshape(K.shape[0], -1)
+            Bm = b.reshape(K.shape[0], -1)
+            r = np.abs(Bm - K @ x).max(axis=0)
+            bound = abs(K).sum(axis=1).max() * np.abs(x).max(axis=0) + np.abs(Bm).max(axis=0)
+            assert np.all(r <= ls._BACKWARD_TOL * bound)
+    if kernel == "supernodal":
+        assert np.linalg.cond(K1.toarray()) > 1e12
+    assert not calls  # no check on a positive definite factor
+    Ki, neg = _block_matrix(6, 3, "dominant", seed=4)
+    f = ls._ldl(Ki, kernel=kernel)
+    assert not f.positive_definite and f.negative_pivots == neg > 0
+    f.solve(np.ones(Ki.shape[0]))
+    assert calls
