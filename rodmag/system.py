@@ -33,12 +33,12 @@ forces the 3D kernel everywhere.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from ._linalg import vector_norm as _norm
 from .assembly import Pattern, scatter_vector
@@ -111,10 +111,6 @@ def _rigid_modes(d: np.ndarray) -> np.ndarray:
     return modes
 
 
-#: held nodes beyond which the rigid-body check first tries a sample of them
-_RANK_SAMPLE = 512
-
-
 def _scaled_rank(rows: np.ndarray, scale: float) -> int:
     """Rank of constraint rows (k, 6) on the rigid-body modes, rotations scaled by the
     component's size ``scale`` (m) so that both kinds of mode weigh alike."""
@@ -124,10 +120,104 @@ def _scaled_rank(rows: np.ndarray, scale: float) -> int:
     return int(np.linalg.matrix_rank(rows, tol=1e-9))
 
 
-def _constraint_rank(d: np.ndarray, fixed: np.ndarray, scale: float) -> int:
-    """Rank of the constraints ``fixed`` (m, 6) bool of m nodes at offsets d (m, 3) m from
-    the centre, on the six rigid-body modes."""
-    return _scaled_rank(_rigid_modes(d)[fixed], scale)
+@nb.njit(cache=True)
+def _affine_points(d, nodes, tol):
+    """Indices (k <= 4,) int64 of the points d[nodes] (d (m, 3) float, m; nodes (p,) int64,
+    p >= 1) whose affine hull holds all of them to within ``tol`` m: greedily the point
+    farthest from the hull of those picked (Gram-Schmidt on the offsets from the first)."""
+    picks = np.empty(4, dtype=np.int64)
+    picks[0] = nodes[0]
+    q = np.zeros((3, 3))  # orthonormal directions of the hull so far
+    o = d[nodes[0]]
+    k = 1
+    while k < 4:
+        best = -1.0
+        at = -1
+        for i in nodes:
+            r0 = d[i, 0] - o[0]
+            r1 = d[i, 1] - o[1]
+            r2 = d[i, 2] - o[2]
+            for j in range(k - 1):
+                c = r0 * q[j, 0] + r1 * q[j, 1] + r2 * q[j, 2]
+                r0 -= c * q[j, 0]
+                r1 -= c * q[j, 1]
+                r2 -= c * q[j, 2]
+            dist = r0 * r0 + r1 * r1 + r2 * r2
+            if dist > best:
+                best = dist
+                at = i
+        if not best > tol * tol:
+            break
+        r0 = d[at, 0] - o[0]
+        r1 = d[at, 1] - o[1]
+        r2 = d[at, 2] - o[2]
+        for j in range(k - 1):
+            c = r0 * q[j, 0] + r1 * q[j, 1] + r2 * q[j, 2]
+            r0 -= c * q[j, 0]
+            r1 -= c * q[j, 1]
+            r2 -= c * q[j, 2]
+        nr = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        q[k - 1, 0] = r0 / nr
+        q[k - 1, 1] = r1 / nr
+        q[k - 1, 2] = r2 / nr
+        picks[k] = at
+        k += 1
+    return picks[:k]
+
+
+def _constraint_rows(d: np.ndarray, fixed: np.ndarray, scale: float) -> np.ndarray:
+    """Rows (k, 6) spanning the constraints ``fixed`` (m, 6) bool of m nodes at offsets d
+    (m, 3) m from the centre on the six rigid-body modes, as all m nodes' rows do.
+
+    A node's row for a held translation k is ``(e_k, (e_j x d)_k)``, affine in d, and for
+    a held rotation constant: the rows of nodes that hold the same DOFs span what those
+    at the few points spanning the nodes' affine hull (``_affine_points``, to 1e-10 of
+    ``scale``) span. So the rank needs at most 4 nodes per set of held DOFs instead of
+    every node (a planar lattice holds z, rx, ry at every node)."""
+    code = fixed.astype(np.int64) @ (1 << np.arange(6))
+    order = np.argsort(code, kind="stable")
+    cuts = np.flatnonzero(np.diff(code[order])) + 1
+    d = np.ascontiguousarray(d, dtype=float)
+    rows = []
+    for nodes in np.split(order, cuts):
+        if nodes.size == 0 or code[nodes[0]] == 0:
+            continue
+        pick = _affine_points(d, nodes, 1e-10 * scale)
+        rows.append(_rigid_modes(d[pick])[:, fixed[nodes[0]]].reshape(-1, 6))
+    return np.concatenate(rows) if rows else np.zeros((0, 6))
+
+
+@nb.njit(cache=True)
+def _components(n, a, b):
+    """Connected components of the graph on n nodes with the edges (a[i], b[i]) (int64
+    arrays): (count, labels (n,) int64), numbered by their smallest node, as scipy's
+    ``connected_components``. Union-find, the smaller root kept, paths halved."""
+    parent = np.arange(n)
+    for i in range(a.size):
+        u = a[i]
+        while parent[u] != u:
+            parent[u] = parent[parent[u]]
+            u = parent[u]
+        v = b[i]
+        while parent[v] != v:
+            parent[v] = parent[parent[v]]
+            v = parent[v]
+        if u < v:
+            parent[v] = u
+        elif v < u:
+            parent[u] = v
+    labels = np.empty(n, dtype=np.int64)
+    count = 0
+    for v in range(n):
+        u = v
+        while parent[u] != u:
+            u = parent[u]
+        if u == v:
+            labels[v] = count
+            count += 1
+        else:
+            labels[v] = labels[u]  # u < v: labelled already
+    return count, labels
 
 
 class RigidBodyModeError(ValueError):
@@ -415,9 +505,9 @@ class System:
         conn = self.elements.connectivity
         n = self.n_nodes
         tn = np.flatnonzero(tied)
-        a, b = np.r_[conn[:, 0], tn], np.r_[conn[:, 1], master[tn]]
-        n_comp, labels = connected_components(
-            sp.coo_matrix((np.ones(a.size), (a, b)), shape=(n, n)), directed=False)
+        a = np.ascontiguousarray(np.r_[conn[:, 0], tn], dtype=np.int64)
+        b = np.ascontiguousarray(np.r_[conn[:, 1], master[tn]], dtype=np.int64)
+        n_comp, labels = _components(n, a, b)
         used = np.zeros(n, dtype=bool)
         used[conn.ravel()] = True
         used[tn] = True
@@ -427,8 +517,10 @@ class System:
         held_node[tn] = True
         held_node[master[tn]] = True
         problems = []
+        by_comp = np.argsort(labels, kind="stable")
+        starts = np.searchsorted(labels[by_comp], np.arange(n_comp + 1))
         for comp in range(n_comp):
-            nodes = np.flatnonzero(labels == comp)
+            nodes = by_comp[starts[comp]:starts[comp + 1]]
             if not used[nodes].any():
                 node = int(nodes[0])
                 if not fixed[node].all():
@@ -438,22 +530,13 @@ class System:
             X = self.X0[nodes]
             c = X.mean(axis=0)
             scale = max(np.abs(X - c).max(), 1e-300)
-            # the rigid-body modes (dof, mode) at the nodes that carry a constraint or a tie
-            tv = nodes[tied[nodes]]
+            # the constraints on the rigid-body modes, and the ties': a tie makes the modes
+            # of a node and its master equal
             held = nodes[held_node[nodes]]
-            if tv.size == 0 and held.size > _RANK_SAMPLE:
-                # the constraints of a sample of the held nodes already fixing all six modes
-                # settle it (rank(sample rows) <= rank(all rows) <= 6); a planar lattice holds
-                # every node, and the full rank computation took 1.6 s at 100 x 100
-                pick = held[np.linspace(0, held.size - 1, _RANK_SAMPLE).astype(np.int64)]
-                if _constraint_rank(self.X0[pick] - c, fixed[pick], scale) == 6:
-                    continue
-            modes = _rigid_modes(self.X0[held] - c)
-            local = np.empty(n, dtype=np.int64)
-            local[held] = np.arange(held.size)
-            rows = modes[fixed[held]]  # (n_constrained, 6)
-            if tv.size:  # a tie makes the modes of a node and its master equal
-                tie_rows = modes[local[tv]] - modes[local[master[tv]]]
+            rows = _constraint_rows(self.X0[held] - c, fixed[held], scale)
+            tv = nodes[tied[nodes]]
+            if tv.size:
+                tie_rows = _rigid_modes(self.X0[tv] - c) - _rigid_modes(self.X0[master[tv]] - c)
                 rows = np.concatenate([rows, tie_rows.reshape(-1, 6)])
             rank = _scaled_rank(rows, scale)
             if rank < 6:

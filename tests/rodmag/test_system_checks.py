@@ -105,19 +105,12 @@ def _planar_chain(n_el, supports):
     return net
 
 
-def _outside_sample(n_nodes):
-    """A node id the check's sample of the held nodes (here: all nodes) leaves out."""
-    from rodmag.system import _RANK_SAMPLE
-    assert n_nodes > _RANK_SAMPLE
-    sample = set(np.linspace(0, n_nodes - 1, _RANK_SAMPLE).astype(np.int64).tolist())
-    return next(i for i in range(n_nodes // 2, n_nodes) if i not in sample)
-
-
 @pytest.mark.parametrize("case", ["held", "rotation free", "x free"])
 def test_rigid_body_check_of_large_components(case):
-    """The sampled shortcut of the check must give the full check's answer: a support the
-    sample misses still counts, and a free mode is still found."""
-    k = _outside_sample(901)
+    """A chain of 900 elements held out of plane at every node: a single in-plane support
+    anywhere still counts, and a free mode is still found (the check takes a few nodes per
+    set of held DOFs, ``system._constraint_rows``)."""
+    k = 587
     supports, free_modes = {
         "held": ({0: ("x", "y"), k: ("y",)}, 0),
         "rotation free": ({k: ("x", "y")}, 1),
@@ -129,6 +122,60 @@ def test_rigid_body_check_of_large_components(case):
     else:
         with pytest.raises(rm.RigidBodyModeError, match=f"{free_modes} unconstrained"):
             System(net)
+
+
+@pytest.mark.parametrize("shape", ["scattered", "plane", "line", "point", "near line"])
+def test_constraint_rows_span_what_every_nodes_rows_span(shape):
+    """``_constraint_rows`` (at most 4 nodes per set of held DOFs) has the rank of the rows
+    of all nodes (the slow reference: every node's rigid-body modes at its held DOFs), on
+    random sets of held DOFs at points in general position, on a plane, on a line, at one
+    point, and within 1e-13 of a line (taken as on it, as the reference's SVD does)."""
+    from rodmag.system import _constraint_rows, _rigid_modes, _scaled_rank
+
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        m = int(rng.integers(1, 60))
+        t = rng.normal(size=(m, 3))
+        if shape == "plane":
+            t[:, 2] = 0.0
+        elif shape in ("line", "near line"):
+            t = np.outer(t[:, 0], [1.0, 2.0, -0.5])
+            if shape == "near line":
+                t += 1e-13 * rng.normal(size=t.shape)
+        elif shape == "point":
+            t[:] = t[0]
+        d = t + rng.normal(size=3)
+        kinds = rng.random((4, 6)) < 0.25
+        fixed = kinds[rng.integers(0, 4, size=m)]
+        scale = max(np.abs(d).max(), 1e-300)
+        reference = _scaled_rank(_rigid_modes(d)[fixed], scale)
+        rows = _constraint_rows(d, fixed, scale)
+        assert rows.shape[0] <= 4 * 4 * 6
+        assert _scaled_rank(rows, scale) == reference, (trial, m)
+    # x held only: its rows (1, 0, 0, 0, d_z, -d_y) need a point off the plane y = 0 that
+    # the first three (farthest) points span; the fourth pick finds it
+    d = np.array([[0.0, 0, 0], [100, 0, 0], [0, 0, 50], [1, 1, 1], [2, 0, 3]])
+    fixed = np.zeros((5, 6), dtype=bool)
+    fixed[:, 0] = True
+    assert _scaled_rank(_constraint_rows(d, fixed, 100.0), 100.0) == 3 == _scaled_rank(
+        _rigid_modes(d)[fixed], 100.0)
+
+
+def test_components_match_scipy():
+    """The union-find ``_components`` numbers components as scipy's connected_components."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    from rodmag.system import _components
+
+    rng = np.random.default_rng(3)
+    for n, e in ((1, 0), (7, 3), (50, 30), (200, 260)):
+        a, b = rng.integers(0, n, size=(2, e))
+        count, labels = _components(n, a.astype(np.int64), b.astype(np.int64))
+        ref = connected_components(sp.coo_matrix((np.ones(e), (a, b)), shape=(n, n)),
+                                   directed=False)
+        assert count == ref[0]
+        np.testing.assert_array_equal(labels, ref[1])
 
 
 def test_all_zero_motion_and_loads_are_not_stored():
