@@ -40,7 +40,12 @@ line_search            True       backtracking on |r| (Armijo, halving)
 max_line_search        8          trial step lengths per iteration
 max_increment_angle    1.0        rad; larger rotation increments are scaled down
 relax_positions        True       after a Newton update, one exact solve for the
-                                  positions at fixed rotations (see ``_relax_positions``)
+                                  positions at fixed rotations (see ``_relax_positions``);
+                                  when the last two residuals, extrapolated quadratically
+                                  (r_k^3 / r_{k-1}^2), predict convergence, the plain full
+                                  update is tried first and kept if it converges (there
+                                  the relaxation moves the positions below the tolerance:
+                                  S4 relaxes 4 times instead of 5)
 relax_angle            0.0        rad; skip the relaxation when the largest nodal rotation
                                   increment is smaller (0: always relax; skipping it makes
                                   the plain line search stall on slender rods)
@@ -180,6 +185,16 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     return State(x, state.R.copy())
 
 
+def _predicted_converged(residuals: list, tolerance: float) -> bool:
+    """True when quadratic convergence, extrapolated from the last two residuals r_{k-1} >
+    r_k (N), gives r_{k+1} ~ r_k^3 / r_{k-1}^2 <= ``tolerance`` (N): the Newton update then
+    first tries the plain update before the position relaxation (``newton``)."""
+    if len(residuals) < 2:
+        return False
+    r_prev, r = residuals[-2], residuals[-1]
+    return bool(0.0 < r < r_prev and r * (r / r_prev) ** 2 <= tolerance)
+
+
 def stretches(system: System, state: State) -> np.ndarray:
     """(n_el,) float: 1 + axial strain = Gamma_1 / Gamma0_1, the current-to-reference length
     ratio along d1 (Eq. E2 of ``rodmag.element``); <= 0 means the element is inverted."""
@@ -282,12 +297,23 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         quadratic = (options.relax_skip_drop > 0.0 and len(residuals) >= 2
                      and residuals[-2] >= options.relax_skip_drop * residuals[-1])
         if options.relax_positions and alpha * max_angle > options.relax_angle and not quadratic:
-            trial = _relax_positions(system, system.apply(state, dq, alpha), lam)
-            r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
-            r_t = system.reduce(r_t)
-            rn_t = float(_norm(r_t * scale_vec))
-            if np.isfinite(rn_t):  # the relaxed state is taken as it is
-                best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
+            trial = system.apply(state, dq, alpha)
+            if alpha == 1.0 and _predicted_converged(residuals, options.rtol * fscale
+                                                     + options.atol + system.roundoff_force):
+                # the last iteration of a quadratic phase: the plain update, if it converges,
+                # is kept (the relaxation would move the positions below the tolerance)
+                r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
+                r_t = system.reduce(r_t)
+                rn_t = float(_norm(r_t * scale_vec))
+                if rn_t <= options.rtol * fs_t + options.atol + system.roundoff_force:
+                    best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
+            if best is None:
+                trial = _relax_positions(system, trial, lam)
+                r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
+                r_t = system.reduce(r_t)
+                rn_t = float(_norm(r_t * scale_vec))
+                if np.isfinite(rn_t):  # the relaxed state is taken as it is
+                    best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
         n_trials = options.max_line_search + 1 if options.line_search else 1
         for _ls in range(n_trials if best is None else 0):
             trial = system.apply(state, dq, alpha)

@@ -5,6 +5,7 @@ import pytest
 import scipy.linalg as sla
 
 import rodmag as rm
+from rodmag import solver
 from rodmag.so3 import skew
 
 from .conftest import LENGTH, MAT
@@ -74,9 +75,17 @@ def test_newton_is_quadratic_under_a_moderate_dead_moment():
 
 
 @pytest.mark.parametrize("load", [np.pi, 2 * np.pi])
-def test_dead_end_moment_rolls_a_helix_with_quadratic_convergence(load):
+def test_dead_end_moment_rolls_a_helix_with_quadratic_convergence(load, monkeypatch):
     c, M = _moment_cantilever(load, 32)
+    default = rm.solve(c.network, steps=4)
+    # the rate is that of the relaxed Newton steps: the plain last update the solver keeps
+    # by default when it converges (``solver._predicted_converged``) is quadratic with the
+    # plain step's larger constant (EA L^2 / EI), so it is measured relaxing always
+    monkeypatch.setattr(solver, "_predicted_converged", lambda *a: False)
     res = rm.solve(c.network, steps=4)
+    assert default.converged and all(s.converged for s in default.steps)
+    np.testing.assert_allclose(default.position(c.tip), res.position(c.tip), rtol=0,
+                               atol=1e-7 * LENGTH)
     assert res.converged
     assert all(s.converged for s in res.steps)  # no increment was cut
     x, R = helix_tip(M)

@@ -4,7 +4,8 @@
 at least that factor (the quadratic phase) the relaxation is skipped. Checked: the same
 equilibrium and the same iteration count as relaxing always, with fewer relaxations, on a
 slender cantilever (where skipping the relaxation early makes the solver stall); and the
-option's validation.
+option's validation. By default the last update of a quadratic phase is kept unrelaxed when
+it converges (``solver._predicted_converged``).
 """
 
 import numpy as np
@@ -33,6 +34,7 @@ def test_skipping_the_relaxation_in_the_quadratic_phase_changes_nothing(monkeypa
     # EA L^2 / EI = 2e9; 5 iterations, the last after a residual drop of ~5000
     c, field = magnetic_cantilever(30.0, 30)
     calls = _count_relaxations(monkeypatch)
+    monkeypatch.setattr(solver, "_predicted_converged", lambda *a: False)  # relax always
     always = rm.solve(c.network, field, magnetic_model=model,
                       options=rm.SolverOptions(relax_skip_drop=0.0))
     n_always = len(calls)
@@ -45,6 +47,39 @@ def test_skipping_the_relaxation_in_the_quadratic_phase_changes_nothing(monkeypa
     tip = always.position(c.tip)
     np.testing.assert_allclose(skipping.position(c.tip), tip, rtol=0,
                                atol=1e-8 * np.abs(tip).max())
+
+
+@pytest.mark.parametrize("model", ["continuum", "rotation"])
+def test_the_last_update_is_kept_unrelaxed_when_it_converges(monkeypatch, model):
+    """When the last two residuals predict convergence (``_predicted_converged``) the plain
+    update is tried first: the same iterations and equilibrium as relaxing always, one
+    relaxation fewer. Predicting convergence at every iteration (wrongly, early on) falls
+    back to the relaxation after the failed try and reaches the same equilibrium."""
+    c, field = magnetic_cantilever(30.0, 30)
+    calls = _count_relaxations(monkeypatch)
+    default = rm.solve(c.network, field, magnetic_model=model)
+    n_default = len(calls)
+    tip = default.position(c.tip)
+    for predicted in (False, True):
+        calls.clear()
+        monkeypatch.setattr(solver, "_predicted_converged", lambda *a, p=predicted: p)
+        res = rm.solve(c.network, field, magnetic_model=model)
+        assert default.converged and res.converged
+        if not predicted:  # relaxing always
+            assert res.total_iterations == default.total_iterations
+            assert len(calls) == n_default + 1 == res.total_iterations
+        else:
+            assert len(calls) == res.total_iterations - 1
+        np.testing.assert_allclose(res.position(c.tip), tip, rtol=0,
+                                   atol=1e-8 * np.abs(tip).max())
+
+
+def test_predicted_convergence_extrapolates_quadratically():
+    assert not solver._predicted_converged([1.0], 1.0)  # one residual: no rate yet
+    assert solver._predicted_converged([1e-2, 1e-5], 1e-10)  # 1e-5 (1e-3)^2 = 1e-11
+    assert not solver._predicted_converged([1e-2, 1e-5], 1e-12)
+    assert not solver._predicted_converged([1e-5, 1e-2], 1.0)  # growing: no prediction
+    assert not solver._predicted_converged([1e-5, 0.0], 1.0)
 
 
 def test_relax_skip_drop_is_validated():
