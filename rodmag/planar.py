@@ -12,9 +12,9 @@ SE(2) one; this module evaluates it with scalar code and 6 x 6 tangents instead 
 Equations (``Q_a`` the in-plane 2 x 2 block of ``La = R_a D_a``, columns d1, d2;
 ``P = [[0, -1], [1, 0]]``, ``P y`` the in-plane perpendicular of y):
 
-* relative angle ``phi = psi_3``, ``psi = log(La^T Lb) = phi e_3`` (E1): the same
-  ``_log_so3_t`` as the 3D kernel, so the branch (``phi`` in ``(-pi, pi]``) and the
-  rounding agree; ``phi = s (theta_b - theta_a) + const``. Curvature ``kappa_3 = phi / L0``.
+* relative angle ``phi = psi_3``, ``psi = log(La^T Lb) = phi e_3`` (E1): the atan2 of the
+  in-plane rotation ``La^T Lb``, in ``(-pi, pi]`` as the 3D kernel's ``_log_so3_t``;
+  ``phi = s (theta_b - theta_a) + const``. Curvature ``kappa_3 = phi / L0``.
 * ``rho = J_l(psi)^-1 La^T (x_b - x_a)`` (E2); on the plane
   ``J_l^-1 y = c(phi) y - (phi / 2) P y`` with ``c = (phi/2) cot(phi/2) = 1 - beta phi^2``
   (``beta`` the J_l^-1 coefficient of ``rodmag.so3``, a series near ``phi = 0``).
@@ -44,11 +44,11 @@ skew(e_z)) R``) is additive in the angles, so the tangent is the ordinary Hessia
   - F_beta . beta + F_phiphi``;
 
 mapped to ``[x_a, theta_a, x_b, theta_b]`` by ``dw = dx_b - dx_a``. The residuals, tangents
-and energies equal the 3D kernel's restricted to the in-plane DOFs to rounding; the strains
-(``[Gamma (3), kappa (3)]``, out-of-plane entries 0) are formed by the same floating-point
-sums as in the 3D kernel's ``_relative_motion`` (the out-of-plane terms it adds are exact
-zeros in a planar state) and the same ``_log_so3_t``, so they agree bit for bit and the
-solver's force scale and stretch check do not change.
+and energies equal the 3D kernel's restricted to the in-plane DOFs to rounding, and so do the
+strains (``[Gamma (3), kappa (3)]``, out-of-plane entries 0): La^T Lb and y are formed by the
+same floating-point sums as in the 3D kernel's ``_relative_motion`` (the out-of-plane terms
+it adds are exact zeros in a planar state), phi by one atan2 instead of the 3D logarithm
+(``tests/rodmag/test_planar_element.py``: strains within 1e-15 of the 3D kernel's).
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ import numba as nb
 import numpy as np
 
 from .element import _CHUNK, ElementArrays
-from .so3 import _jl_coefficients, _jlinv_coefficients, _log_so3_t
+from .so3 import _jl_coefficients, _jlinv_coefficients
 
 __all__ = ["PLANAR_LOCAL_DOFS", "PLANAR_POSITION_DOFS", "evaluate_planar",
            "evaluate_planar_positions"]
@@ -78,23 +78,22 @@ def _planar_motion(e, conn, x, R, Da, Db):
     w = x_b - x_a (wx, wy) and y = Q_a^T w (y0, y1), as one tuple."""
     ia = conn[e, 0]
     ib = conn[e, 1]
-    # the in-plane blocks of La = R_a D_a and Lb = R_b D_b (columns d1, d2) and La^T Lb; in
+    # the in-plane blocks of La = R_a D_a (columns d1, d2) and the first column of Lb's; in
     # a planar state the out-of-plane entries of R, D are exact zeros, so these sums are
-    # the 3D kernel's (``_relative_motion``) term for term: the strains agree bit for bit
+    # the 3D kernel's (``_relative_motion``) term for term
     q00 = R[ia, 0, 0] * Da[e, 0, 0] + R[ia, 0, 1] * Da[e, 1, 0]
     q01 = R[ia, 0, 0] * Da[e, 0, 1] + R[ia, 0, 1] * Da[e, 1, 1]
     q10 = R[ia, 1, 0] * Da[e, 0, 0] + R[ia, 1, 1] * Da[e, 1, 0]
     q11 = R[ia, 1, 0] * Da[e, 0, 1] + R[ia, 1, 1] * Da[e, 1, 1]
     p00 = R[ib, 0, 0] * Db[e, 0, 0] + R[ib, 0, 1] * Db[e, 1, 0]
-    p01 = R[ib, 0, 0] * Db[e, 0, 1] + R[ib, 0, 1] * Db[e, 1, 1]
     p10 = R[ib, 1, 0] * Db[e, 0, 0] + R[ib, 1, 1] * Db[e, 1, 0]
-    p11 = R[ib, 1, 0] * Db[e, 0, 1] + R[ib, 1, 1] * Db[e, 1, 1]
     a22 = R[ia, 2, 2] * Da[e, 2, 2]  # = sg, d3 = sg e_z
     sg = 1.0 if a22 > 0.0 else -1.0
-    # (E1): psi = log(La^T Lb) = (0, 0, phi), by the 3D kernel's logarithm
-    psi = _log_so3_t((q00 * p00 + q10 * p10, q00 * p01 + q10 * p11, 0.0,
-                      q01 * p00 + q11 * p10, q01 * p01 + q11 * p11, 0.0,
-                      0.0, 0.0, a22 * (R[ib, 2, 2] * Db[e, 2, 2])))
+    # (E1): psi = log(La^T Lb) = (0, 0, phi), La^T Lb = [[cos phi, -sin phi], [sin phi,
+    # cos phi]] in the plane: phi = atan2 of its first column, in (-pi, pi] (the 3D
+    # kernel's logarithm takes the same angle through |axis| and the trace, 0.14 ms more
+    # a call on S4, and agrees to rounding)
+    psi = (0.0, 0.0, math.atan2(q01 * p00 + q11 * p10, q00 * p00 + q10 * p10))
     wx = x[ib, 0] - x[ia, 0]
     wy = x[ib, 1] - x[ia, 1]
     y0 = q00 * wx + q10 * wy  # y = Q_a^T w
@@ -145,7 +144,7 @@ def _planar_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, a
         # (E2): rho = J_l^-1 y
         r0 = c * y0 + h * y1
         r1 = -h * y0 + c * y1
-        # (E3), in the 3D kernel's order of operations (the energies agree bit for bit)
+        # (E3), in the 3D kernel's order of operations
         d0 = CN[e, 0] / l0
         d1 = CN[e, 1] / l0
         dr0 = r0 - rho0[e, 0]
@@ -402,7 +401,7 @@ def evaluate_planar(elements: ElementArrays, x, R, B, lam: float, fe, ke, energy
     energy : (n_el, 2) float, out
         [elastic, magnetic] J.
     strains : (n_el, 6) float, out
-        ``[Gamma (3), kappa (3) 1/m]`` as ``rodmag.element.element_strains`` (bit for bit).
+        ``[Gamma (3), kappa (3) 1/m]`` as ``rodmag.element.element_strains`` (to rounding).
     parallel : bool
         Use the multi-threaded driver.
     """

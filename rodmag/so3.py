@@ -57,6 +57,14 @@ _IB_SERIES = np.array([
 ])
 # Below this angle (rad) the series are used; above it the closed forms.
 _SERIES_ANGLE = 1.5
+# Below s = theta^2 = _SHORT_S (theta = 0.5 rad) the first _SHORT_TERMS terms of each series
+# are enough: the next term of any value or derivative is below 1e-20 of it (the angles of
+# a rod element, which the kernels meet most, are there: 16 % of S4's planar kernel).
+_SHORT_S = 0.25
+_SHORT_TERMS = 12
+_JA_SHORT = _JA_SERIES[:_SHORT_TERMS].copy()
+_JB_SHORT = _JB_SERIES[:_SHORT_TERMS].copy()
+_IB_SHORT = _IB_SERIES[:_SHORT_TERMS].copy()
 
 
 @nb.njit(cache=True)
@@ -76,6 +84,10 @@ def _series3(coef, s):
 @nb.njit(cache=True)
 def _jl_coefficients(s):
     """alpha, alpha', alpha'', beta, beta', beta'' of J_l (derivatives with respect to s)."""
+    if s < _SHORT_S:
+        a, da, d2a = _series3(_JA_SHORT, s)
+        b, db, d2b = _series3(_JB_SHORT, s)
+        return a, da, d2a, b, db, d2b
     t = math.sqrt(s)
     if t < _SERIES_ANGLE:
         a, da, d2a = _series3(_JA_SERIES, s)
@@ -95,6 +107,9 @@ def _jl_coefficients(s):
 @nb.njit(cache=True)
 def _jlinv_coefficients(s):
     """alpha, alpha', alpha'', beta, beta', beta'' of J_l^-1 (derivatives with respect to s)."""
+    if s < _SHORT_S:
+        b, db, d2b = _series3(_IB_SHORT, s)
+        return -0.5, 0.0, 0.0, b, db, d2b
     t = math.sqrt(s)
     if t < _SERIES_ANGLE:
         b, db, d2b = _series3(_IB_SERIES, s)

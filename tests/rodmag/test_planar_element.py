@@ -120,8 +120,8 @@ def test_planar_kernel_is_the_3d_kernel_restricted_to_the_plane(model, lam, seed
     _close(fe, f3[:, P], 1e-12)
     _close(ke, k3[:, P][:, :, P], 1e-12)
     np.testing.assert_array_equal(ke, np.swapaxes(ke, 1, 2))
-    np.testing.assert_array_equal(st, s3)  # the same operations: bit for bit
-    np.testing.assert_array_equal(en[:, 0], e3[:, 0])
+    _close(st, s3, 1e-15)  # the same sums, phi by atan2 instead of the 3D log: to rounding
+    _close(en[:, 0], e3[:, 0], 1e-12)
     _close(en[:, 1], e3[:, 1], 1e-12)
     if lam != 0.0:
         assert np.abs(e3[:, 1]).max() > 0.1  # the magnetic parts are in play

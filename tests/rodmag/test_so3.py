@@ -88,3 +88,25 @@ def test_vectorised_exp_matches_scalar():
     many = so3.exp_so3_many(psi)
     for p, R in zip(psi, many):
         assert np.allclose(R, so3.exp_so3(p), atol=1e-15)
+
+
+@pytest.mark.parametrize("fn", [so3._jl_coefficients, so3._jlinv_coefficients])
+def test_short_series_equal_the_full_series_and_closed_forms(fn):
+    """Below s = _SHORT_S the coefficients come from the first _SHORT_TERMS terms: within
+    2 ulp of the full series (evaluated here) on both sides of the switch, and within 1e-13
+    of the closed forms at the switch."""
+    full = {so3._jl_coefficients: (so3._JA_SERIES, so3._JB_SERIES),
+            so3._jlinv_coefficients: (None, so3._IB_SERIES)}[fn]
+    for s in [0.0, 1e-8, 1e-3, 0.05, 0.2, so3._SHORT_S * (1 - 1e-12), so3._SHORT_S]:
+        got = fn(s)
+        for k, coef in ((0, full[0]), (3, full[1])):
+            if coef is None:
+                continue
+            ref = so3._series3.py_func(coef, s)
+            np.testing.assert_allclose(got[k:k + 3], ref, rtol=4.5e-16, atol=0)
+    t = np.sqrt(so3._SHORT_S)
+    c, sn, h = np.cos(t), np.sin(t), 0.5 * t
+    closed = {so3._jl_coefficients: ((1 - c) / t**2, (t - sn) / t**3),
+              so3._jlinv_coefficients: (-0.5, (1 - h / np.tan(h)) / t**2)}[fn]
+    got = fn(so3._SHORT_S * (1 - 1e-15))
+    np.testing.assert_allclose([got[0], got[3]], closed, rtol=1e-13)

@@ -52,21 +52,22 @@ def test_planar_tangents_keep_the_free_local_dofs_only():
 def test_evaluate_force_scale_and_stretch_flag_from_the_kernel_strains():
     """The force scale and the all-stretches-positive flag that ``_evaluate`` takes from the
     element kernel's strains equal those from a separate strain pass (``force_scale``,
-    ``solver.stretches``), for a sound and for an inverted state."""
+    ``solver.stretches``; the planar kernel's strains agree with it to rounding), for a sound
+    and for an inverted state."""
     from rodmag.solver import stretches
 
     S = _planar_frame()
     st = S.apply(S.initial_state(), S.expand(1e-3 * np.random.default_rng(4).normal(
         size=S.n_free)))
     _, _, _, scale, positive = S._evaluate(st, 0.4)
-    assert scale == S.force_scale(st, 0.4) and scale > 0.0
+    assert scale == pytest.approx(S.force_scale(st, 0.4), rel=1e-12) and scale > 0.0
     assert positive and np.all(stretches(S, st) > 0.0)
     x = st.x.copy()
     a, b = S.elements.connectivity[2]
     x[b] = x[a] - 0.5 * (x[b] - x[a])  # element 2 turned inside out
     bad = type(st)(x, st.R)
     _, _, _, scale, positive = S._evaluate(bad, 0.4)
-    assert scale == S.force_scale(bad, 0.4)
+    assert scale == pytest.approx(S.force_scale(bad, 0.4), rel=1e-12)
     assert not positive and stretches(S, bad)[2] < 0.0
 
 
