@@ -291,7 +291,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         dq = system.expand(dq_free)
         # keep rotation increments in the region where the update is well behaved
         rot = dq.reshape(-1, 6)[:, 3:]
-        max_angle = float(np.sqrt((rot**2).sum(axis=1)).max()) if rot.size else 0.0
+        max_angle = float(np.sqrt(np.einsum("ij,ij->i", rot, rot).max())) if rot.size else 0.0
         alpha = min(1.0, options.max_increment_angle / max_angle) if max_angle > 0 else 1.0
         best = None
         quadratic = (options.relax_skip_drop > 0.0 and len(residuals) >= 2

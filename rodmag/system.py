@@ -117,7 +117,8 @@ def _scaled_rank(rows: np.ndarray, scale: float) -> int:
     if rows.size == 0:
         return 0
     rows = rows * np.r_[np.ones(3), np.full(3, 1.0 / scale)][None, :]
-    return int(np.linalg.matrix_rank(rows, tol=1e-9))
+    # numpy's matrix_rank(rows, tol=1e-9), without its checks: singular values above tol
+    return int(np.count_nonzero(np.linalg.svd(rows, compute_uv=False) > 1e-9))
 
 
 @nb.njit(cache=True)
@@ -511,7 +512,8 @@ class System:
         used = np.zeros(n, dtype=bool)
         used[conn.ravel()] = True
         used[tn] = True
-        fixed = fixed | fixed[master]
+        if tn.size:
+            fixed = fixed | fixed[master]
         # nodes that carry a constraint or a tie (only their rigid-body modes are needed)
         held_node = fixed.any(axis=1)
         held_node[tn] = True
