@@ -15,10 +15,10 @@ compiles in two worker processes side by side
 (``python -m rodmag.app.warmup PART``, :data:`PARTS`): one the 3D element kernel, the other
 everything a planar solve needs. Each writes its kernels into the shared numba cache; the
 tiny solves then run in this process and load them. The two parts share the element
-strains and ``System.apply``'s kernel: the first worker compiles them first, while the
-second compiles the factorisation, and the second then loads them. A worker that fails or exceeds
-:data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself, as on a
-busy machine or with one core.
+strains, ``System.apply``'s kernel and the rigid-body check's: the first worker compiles
+them first, while the second compiles the factorisation, and the second then loads them. A
+worker that fails or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what
+is missing itself, as on a busy machine or with one core.
 
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
@@ -164,13 +164,13 @@ def _compile_elements() -> None:
     """The 3D kernels (the element strains, the element kernel and the positions-only one),
     called as a System calls them (the same argument types) but without building one: the
     System's own kernels are the other worker's, so this part repeats none of them. The
-    strains and ``System.apply``'s kernel come first: the other worker needs them once its
-    factorisation kernels are compiled (:func:`_compile_planar`), and then loads them from
-    the cache."""
+    strains, ``System.apply``'s kernel and the rigid-body check's come first: the other
+    worker needs them once its factorisation kernels are compiled
+    (:func:`_compile_planar`), and then loads them from the cache."""
     import numpy as np
 
     from rodmag.element import evaluate_elements, evaluate_positions
-    from rodmag.system import _apply_increment
+    from rodmag.system import _affine_points, _apply_increment, _components
 
     network, field = _tiny_cantilever(False)
     el = network._shared_element_arrays("continuum")  # compiles the element strains
@@ -180,6 +180,14 @@ def _compile_elements() -> None:
     # System.apply's kernel (3D rotation updates): the other worker needs it after its
     # first Newton step
     _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
+    # the rigid-body check's kernels (System._check_rigid_body_modes, _constraint_rows), with
+    # its argument types: the other worker's System needs them after its factorisation
+    conn = el.connectivity
+    _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
+                np.ascontiguousarray(conn[:, 1], dtype=np.int64))
+    for nodes in np.split(np.argsort(np.zeros(x.shape[0], dtype=np.int64), kind="stable"),
+                          np.array([], dtype=np.int64)):
+        _affine_points(np.ascontiguousarray(x, dtype=float), nodes, 1e-12)
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
                       np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
