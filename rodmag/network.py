@@ -801,10 +801,13 @@ class Network:
         is_global = np.array([r.magnetization_frame == "global" for r in self.rods])[rod_of]
         # material components of a global magnetization: resolve it in the midpoint triad
         # (Da exp(psi0 / 2))^T M, as two matrix-vector products
-        half = exp_so3_many(0.5 * psi0[is_global])
         Mhat = M.copy()
-        Mhat[is_global] = np.einsum("eji,ej->ei", half,
-                                    np.einsum("eji,ej->ei", Da[is_global], M[is_global]))
+        local = np.einsum("eji,ej->ei", Da[is_global], M[is_global])  # Da^T M
+        curved = np.flatnonzero(psi0[is_global].any(axis=1))  # exp(0) = I: straight ones as is
+        if curved.size:
+            half = exp_so3_many(0.5 * psi0[is_global][curved])
+            local[curved] = np.einsum("eji,ej->ei", half, local[curved])
+        Mhat[is_global] = local
         mc = area[:, None] * Mhat
         axial = np.zeros(n_el)
         if magnetic_model == "continuum":

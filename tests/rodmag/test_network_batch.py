@@ -231,3 +231,32 @@ def test_each_rods_nodes_and_elements_are_the_connectivity():
         np.testing.assert_array_equal(el.rod_index[r.elements], k)
         seen.append(r.elements)
     np.testing.assert_array_equal(np.sort(np.concatenate(seen)), np.arange(net.n_elements))
+
+
+@pytest.mark.parametrize("model", ["continuum", "rotation"])
+def test_global_magnetization_in_the_midpoint_triad_of_straight_and_curved_rods(model):
+    """A global magnetization's material components are (Da exp(psi0 / 2))^T M per element
+    (the midpoint triad), also where psi0 = 0 skips the exponential: a straight rod and a
+    curved one (a quarter arc) against that formula evaluated here."""
+    from rodmag.so3 import exp_so3
+
+    net = rm.Network()
+    a, b, c = net.add_nodes([[0.0, 0, 0], [0.01, 0, 0], [0.02, 0.01, 0]])
+    sec = rm.RectSection(width=1e-3, depth=1e-3)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    M = np.array([1e5, 3e4, -2e4])
+    net.add_rod(a, b, section=sec, material=mat, elements=3, magnetization=M)
+    th = np.linspace(-np.pi / 2, 0.0, 7)
+    path = np.column_stack([0.01 + 0.01 * np.cos(th), 0.01 + 0.01 * np.sin(th), 0 * th])
+    net.add_rod(b, c, section=sec, material=mat, elements=6, magnetization=M, path=path)
+    el = net.element_arrays(model)
+    psi0 = el.reference_relative_rotation
+    assert not psi0[:3].any() and np.all(np.abs(psi0[3:, 2]) > 0.1)  # straight, curved
+    expect = np.array([sec.area * (Da @ exp_so3(0.5 * p)).T @ M
+                       for Da, p in zip(el.reference_triad_a, psi0, strict=True)])
+    got = el.carried_magnetic_moment.copy()
+    if model == "continuum":
+        got[:, 0] = el.axial_magnetic_moment
+    else:
+        assert not el.axial_magnetic_moment.any()
+    np.testing.assert_allclose(got, expect, rtol=0, atol=1e-14 * np.abs(expect).max())
