@@ -47,6 +47,7 @@ Strut-width criterion (checked at construction; both limits are exposed):
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import cached_property
@@ -70,6 +71,11 @@ RIB_KINDS: tuple[str, ...] = tuple(k.value for k in RibKind)
 # relative tolerance for merging nodes and snapping to box sides (times the cell size)
 _REL_TOL = 1e-9
 _PATCH = 2  # the clearance patch spans i, j in [-_PATCH, _PATCH]
+#: (cell class, h, l, alpha) -> (clearance and its rib pair, free-length limit per unit t):
+#: the width limits of the last _WIDTH_LIMITS_SIZE cell geometries (they do not depend on t
+#: or the depth, so a sweep over t builds the clearance patch once, not per design)
+_WIDTH_LIMITS: OrderedDict = OrderedDict()
+_WIDTH_LIMITS_SIZE = 256
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -232,21 +238,36 @@ class HoneycombCell:
         return nodes, ribs, central
 
     @cached_property
-    def _clearance(self) -> tuple[float, tuple[int, int]]:
+    def _width_limits(self):
+        """((min clearance m, its rib pair), free-length limit m): functions of the family,
+        h, l and alpha only, kept for recent geometries (``_WIDTH_LIMITS``)."""
+        key = (type(self), self.h, self.l, self.alpha)
+        limits = _WIDTH_LIMITS.get(key)
+        if limits is not None:
+            _WIDTH_LIMITS.move_to_end(key)
+            return limits
         nodes, ribs, central = self._patch
-        return _graph.nonadjacent_clearance(nodes, ribs, central)
+        clearance = _graph.nonadjacent_clearance(nodes, ribs, central)
+        per_t = _graph.joint_lengths(nodes, ribs, 1.0)[central]  # e / t at both ends
+        length = np.linalg.norm(nodes[ribs[central, 1]] - nodes[ribs[central, 0]], axis=1)
+        limits = (clearance, float(np.min(length / per_t.sum(axis=1))))
+        _WIDTH_LIMITS[key] = limits
+        while len(_WIDTH_LIMITS) > _WIDTH_LIMITS_SIZE:
+            _WIDTH_LIMITS.popitem(last=False)
+        return limits
+
+    @property
+    def _clearance(self) -> tuple[float, tuple[int, int]]:
+        return self._width_limits[0]
 
     @property
     def min_clearance(self) -> float:
         """Smallest centreline distance between two ribs that share no joint, m."""
         return self._clearance[0]
 
-    @cached_property
+    @property
     def _free_length_limit(self) -> float:
-        nodes, ribs, central = self._patch
-        per_t = _graph.joint_lengths(nodes, ribs, 1.0)[central]  # e / t at both ends
-        length = np.linalg.norm(nodes[ribs[central, 1]] - nodes[ribs[central, 0]], axis=1)
-        return float(np.min(length / per_t.sum(axis=1)))
+        return self._width_limits[1]
 
     @property
     def max_strut_width(self) -> float:

@@ -282,7 +282,8 @@ def tile(cell: HoneycombCell, nx: int, ny: int, *, placement="default") -> Latti
     ribs, cut = ribs[rib_order], cut[rib_order]
 
     # internal invariants
-    assert len(np.unique(np.sort(ribs, axis=1), axis=0)) == len(ribs), "duplicate ribs"
+    pairs = np.sort(ribs, axis=1).astype(np.int64)
+    assert np.unique(pairs[:, 0] * len(nodes) + pairs[:, 1]).size == len(ribs), "duplicate ribs"
 
     kinds = _graph.classify_ribs(nodes, ribs)
     boundary = {

@@ -196,3 +196,32 @@ def test_abstract_base_refused():
 def test_rib_kind_enum_values():
     assert [k.value for k in lt.RibKind] == ["horizontal", "inclined_up", "inclined_down"]
     assert lt.RibKind.INCLINED_UP == "inclined_up"
+
+
+def test_width_limits_are_kept_per_geometry_not_per_width(monkeypatch):
+    """The clearance and the free-length limit depend on the family, h, l and alpha only:
+    cells that differ in t and depth take them from the geometry's cache entry, computed
+    once, equal to a fresh computation; another geometry or family gets its own entry, and
+    the cache keeps at most ``_WIDTH_LIMITS_SIZE`` geometries."""
+    from lattices import cells as cl
+
+    monkeypatch.setattr(cl, "_WIDTH_LIMITS", cl.OrderedDict())
+    built = []
+    patch = cl.HoneycombCell._patch.func
+    monkeypatch.setattr(cl.HoneycombCell, "_patch", cl.cached_property(
+        lambda self: built.append(type(self)) or patch(self)))
+    cl.HoneycombCell._patch.__set_name__(cl.HoneycombCell, "_patch")
+    a = cl.ReEntrant.from_degrees(h=6e-3, l=4e-3, alpha_deg=60.0, t=0.8e-3, depth=1e-3)
+    b = cl.ReEntrant.from_degrees(h=6e-3, l=4e-3, alpha_deg=60.0, t=1.1e-3, depth=2e-3)
+    assert built == [cl.ReEntrant]  # one patch for both widths
+    assert a.min_clearance == b.min_clearance and a.max_strut_width == b.max_strut_width
+    cl._WIDTH_LIMITS.clear()
+    c = cl.ReEntrant.from_degrees(h=6e-3, l=4e-3, alpha_deg=60.0, t=1.0e-3, depth=1e-3)
+    assert c.min_clearance == a.min_clearance and c.max_strut_width == a.max_strut_width
+    d = cl.ReEntrant.from_degrees(h=6e-3, l=4e-3, alpha_deg=50.0, t=0.5e-3, depth=1e-3)
+    e = cl.Hexagonal.from_degrees(h=6e-3, l=4e-3, alpha_deg=60.0, t=0.5e-3, depth=1e-3)
+    assert d.min_clearance != a.min_clearance and len(built) == 4
+    assert e.max_strut_width != a.max_strut_width
+    monkeypatch.setattr(cl, "_WIDTH_LIMITS_SIZE", 2)
+    cl.ReEntrant.from_degrees(h=5e-3, l=4e-3, alpha_deg=60.0, t=0.5e-3, depth=1e-3)
+    assert len(cl._WIDTH_LIMITS) == 2
