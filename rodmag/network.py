@@ -112,7 +112,9 @@ def _per_rod_rows(name, value, m: int, size: int) -> np.ndarray:
 
 def _per_rod(value, kind, name: str, m: int) -> list:
     """A list of m objects of ``kind`` from one or a sequence of m."""
-    items = [value] * m if isinstance(value, kind) else value
+    if isinstance(value, kind):
+        return [value] * m
+    items = value
     if isinstance(items, (list, tuple)) and len(items) == m:
         for v in items:
             if not isinstance(v, kind):
@@ -126,6 +128,10 @@ def _per_rod(value, kind, name: str, m: int) -> list:
 
 def _element_counts(elements, m: int) -> np.ndarray:
     """(m,) int64 element counts from an int or one per rod, each >= 1."""
+    if isinstance(elements, (int, np.integer)) and not isinstance(elements, bool):
+        if elements < 1:
+            raise ValueError(f"elements must be an integer >= 1, got {elements!r}")
+        return np.full(m, int(elements), dtype=np.int64)  # one count for all: checked once
     items = np.broadcast_to(np.asarray(elements, dtype=object), (m,)) \
         if np.ndim(elements) == 0 else list(elements)
     if len(items) != m:
@@ -561,12 +567,12 @@ class Network:
         _read_only(ids, el_ids, M)
         stop = (start + c).tolist()
         e_stop = np.cumsum(c - 1).tolist()
-        out = []
-        for i, (a, b, s0, s1) in enumerate(zip(start.tolist(), stop, [0] + e_stop[:-1],
-                                               e_stop, strict=True)):
-            out.append(Rod(start=int(S[i]), end=int(E[i]), nodes=ids[a:b], elements=el_ids[s0:s1],
-                           section=sections[i], material=materials[i], magnetization=M[i],
-                           magnetization_frame=magnetization_frame))
+        # Rod(start, end, nodes, elements, section, material, magnetization, frame), over
+        # plain lists (a lattice adds hundreds of rods: numpy scalars cost 30 % more)
+        out = [Rod(s, e, ids[a:b], el_ids[s0:s1], sec, mat, mag, magnetization_frame)
+               for s, e, a, b, s0, s1, sec, mat, mag in zip(
+                   S.tolist(), E.tolist(), start.tolist(), stop, [0] + e_stop[:-1], e_stop,
+                   sections, materials, M, strict=True)]
         self.rods.extend(out)
         return out
 
