@@ -24,8 +24,9 @@ Backends (chosen automatically, :func:`factorize`):
   factorisation), kept as the reference and for small patterns whose rows do not come
   in groups. No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
-  ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. D gives the inertia
-  (Sylvester's law) whether or not K is definite.
+  ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. The backward error is
+  checked unless every pivot is positive and K symmetric (``LDLFactor.solve``: a completed
+  Cholesky factor). D gives the inertia (Sylvester's law) whether or not K is definite.
 * the symmetric fallback: SuperLU (``scipy.sparse.linalg.splu``), MMD on A^T + A with
   diagonal pivots, each solve checked by its backward error (a tiny accepted pivot gives a
   wrong solve); if those break down, and for a non-symmetric K: SuperLU of the
@@ -1075,6 +1076,12 @@ class _Symbolic:
                                                                         self.indices)
 
 
+def _symmetric(K) -> bool:
+    """True when the CSR K equals its transpose to 1e-14 of its largest entry."""
+    D = abs(K - K.T)
+    return D.nnz == 0 or bool(D.max() <= 1e-14 * abs(K).max())
+
+
 def _backward_ok(K, Knorm: float, x, b, r):
     """The backward-error check of a solve of the CSR K (float64 data): r = b - K x (all
     (n,) float, contiguous; r is overwritten); True when |r| <= _BACKWARD_TOL (Knorm |x| +
@@ -1107,6 +1114,11 @@ class LDLFactor:
         #: every pivot positive (K is positive definite, Sylvester's law): the factor is a
         #: completed Cholesky factor, whose solves are backward stable without a check
         self.positive_definite = bool(np.count_nonzero(D > 0.0) == D.size)
+        # ... if K is the symmetric matrix whose lower triangle was factorised: an engine
+        # tangent (assembled by a Pattern from symmetric element Hessians) or a matrix found
+        # symmetric to rounding here; a non-symmetric K keeps its solves checked
+        self._unchecked = self.positive_definite and (
+            getattr(K, "_rodmag_pattern", None) is not None or _symmetric(K))
         self._fallback = None
         self._Knorm_value = None
 
@@ -1160,20 +1172,24 @@ class LDLFactor:
     def solve(self, b):
         """x (n,) or (n, k) with K x = b.
 
-        A factor with positive pivots only (``positive_definite``) is a Cholesky factor
-        ``L D^1/2`` that ran to completion, and its solves are backward stable whatever
-        K's condition: ``(K + dK) x = b`` with ``|dK| <= g (|L| D |L^T|)``, g = (3c + 1) u
-        (1 - (3c + 1) u)^-1 for c the largest column count of L (Higham, *Accuracy and
-        Stability of Numerical Algorithms*, 2nd ed., Thms. 10.3-10.4; each entry of
-        ``|L| D |L^T|`` is at most sqrt(K_ii K_jj) by Cauchy-Schwarz). Such solves are
-        not checked (``benchmarks``: 1.1 ms of S4's 18). Otherwise (an indefinite K, where
-        LDL^T without pivoting has no such bound) each column's backward error is checked;
-        one refinement step if it is too large, then SuperLU (``_BACKWARD_TOL``).
+        A factor of a symmetric K with positive pivots only (``positive_definite``) is a
+        Cholesky factor ``L D^1/2`` that ran to completion, and its solves are backward
+        stable whatever K's condition: ``(K + dK) x = b`` with ``|dK| <= g (|L| D |L^T|)``,
+        g = (3c + 1) u (1 - (3c + 1) u)^-1 for c the largest column count of L (Higham,
+        *Accuracy and Stability of Numerical Algorithms*, 2nd ed., Thms. 10.3-10.4; each
+        entry of ``|L| D |L^T|`` is at most sqrt(K_ii K_jj) by Cauchy-Schwarz). The bound
+        grows with L's column and row counts, so it does not prove ``_BACKWARD_TOL`` for
+        every fill; the backward errors met are far below it (7.8e-17 at worst over 60
+        random, badly scaled, nearly singular SPD matrices on the three kernels; the rod
+        tangents in ``tests/rodmag/test_linsolve.py``). Such solves are not checked
+        (``benchmarks``: 1.1 ms of S4's 18). Otherwise (an indefinite or non-symmetric K,
+        where LDL^T without pivoting has no such bound) each column's backward error is
+        checked; one refinement step if it is too large, then SuperLU (``_BACKWARD_TOL``).
         """
         b = np.ascontiguousarray(b, dtype=float)
         B = b.reshape(b.shape[0], -1)
         n, k = B.shape
-        if self.positive_definite:
+        if self._unchecked:
             if k == 1:
                 return self._apply1(b.reshape(n), np.empty(n)).reshape(b.shape)
             return self._apply(B).reshape(b.shape)

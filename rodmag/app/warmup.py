@@ -185,9 +185,7 @@ def _compile_elements() -> None:
     conn = el.connectivity
     _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
                 np.ascontiguousarray(conn[:, 1], dtype=np.int64))
-    for nodes in np.split(np.argsort(np.zeros(x.shape[0], dtype=np.int64), kind="stable"),
-                          np.array([], dtype=np.int64)):
-        _affine_points(np.ascontiguousarray(x, dtype=float), nodes, 1e-12)
+    _affine_points(np.ascontiguousarray(x, dtype=float), np.arange(x.shape[0]), 1e-12)
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
                       np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
@@ -198,7 +196,8 @@ def _compile_elements() -> None:
 def _compile_factorisation() -> None:
     """The factorisation's kernels (analysis, node-blocked LDL^T with its branches for
     every block size, solve, backward-error check) on a small SPD matrix with 3 rows a
-    node and the index types of a System's tangents (int32 CSR), and nothing else."""
+    node and the index types of a System's tangents (int32 CSR), and nothing else; then on
+    that matrix shifted to be indefinite, whose solve is checked (an SPD one's is not)."""
     import numpy as np
     import scipy.sparse as sp
 
@@ -207,7 +206,10 @@ def _compile_factorisation() -> None:
     chain = 4.0 * np.eye(4) + np.eye(4, k=1) + np.eye(4, k=-1)
     K = sp.csr_matrix(np.kron(chain, np.ones((3, 3)) + 3.0 * np.eye(3)))
     K.sort_indices()
-    factorize(K).solve(np.ones(K.shape[0]))
+    b = np.ones(K.shape[0])
+    factorize(K).solve(b)
+    K.data -= 20.0 * (K.indices == np.repeat(np.arange(K.shape[0]), np.diff(K.indptr)))
+    factorize(K).solve(b)  # K - 20 I: indefinite (eigenvalues 7.1 to 33.7), its solve checked
 
 
 def _compile_planar() -> None:

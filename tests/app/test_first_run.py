@@ -279,3 +279,40 @@ def test_real_first_run_compiles_once(tmp_path):
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=600, check=True)
     assert "compiling" not in second.stderr
+
+
+def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatch):
+    """The 3D worker's rigid-body check kernels and the factorisation part's backward-error
+    check are compiled (the latter needs an indefinite matrix: an SPD one's solves are not
+    checked) with the argument types a System and a checked solve use: a lattice System
+    built and an indefinite tangent solved afterwards add no signature."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    import rodmag as rm
+    from rodmag import linsolve, system
+
+    warmup._compile_elements()
+    checks = []
+    check = linsolve._backward_ok
+    monkeypatch.setattr(linsolve, "_backward_ok", lambda *a: checks.append(1) or check(*a))
+    warmup._compile_factorisation()
+    assert checks  # the warm-up ran a checked solve
+    monkeypatch.undo()
+    kernels = (system._components, system._affine_points, linsolve._residual,
+               linsolve._max_row_abs_sum)
+    assert all(len(k.signatures) == 1 for k in kernels)
+    net = rm.Network()
+    ids = net.add_nodes([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.01, 0]])
+    sec = rm.RectSection(width=1e-3, depth=1e-3)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    net.add_rods(ids[:2], ids[1:], section=sec, material=mat, elements=3)
+    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
+    S = rm.System(net)
+    K = S.evaluate(S.initial_state(), 0.0)[1]
+    Ks = sp.csr_matrix(K - 1.01 * abs(K).max() * sp.identity(K.shape[0]))
+    Ks.sort_indices()
+    f = linsolve.factorize(Ks)
+    assert f.negative_pivots > 0
+    f.solve(np.ones(K.shape[0]))
+    assert all(len(k.signatures) == 1 for k in kernels)

@@ -662,3 +662,20 @@ def test_positive_definite_solves_are_backward_stable_unchecked(monkeypatch, ker
     assert not f.positive_definite and f.negative_pivots == neg > 0
     f.solve(np.ones(Ki.shape[0]))
     assert calls
+
+
+def test_a_non_symmetric_matrix_passed_as_symmetric_keeps_its_solves_checked(monkeypatch):
+    """factorize(K) of a non-symmetric K with positive pivots (its lower triangle's LDL^T is
+    another matrix's factor): the solve is checked and handed to SuperLU, and is K's."""
+    _fresh(monkeypatch)
+    n = 30
+    A = sp.diags([np.full(n - 1, -1.0), np.full(n, 4.0), np.full(n - 1, -1.0)], [-1, 0, 1])
+    A = sp.lil_matrix(A)
+    A[0, 5], A[5, 0] = 1.5, -0.5
+    A = sp.csr_matrix(A)
+    A.sort_indices()
+    f = ls.factorize(A)
+    assert isinstance(f, ls.LDLFactor) and f.positive_definite and not f._unchecked
+    b = np.arange(1.0, n + 1)
+    x = f.solve(b)
+    np.testing.assert_allclose(A @ x, b, rtol=0, atol=1e-12 * np.abs(b).max())
