@@ -71,9 +71,9 @@ RIB_KINDS: tuple[str, ...] = tuple(k.value for k in RibKind)
 # relative tolerance for merging nodes and snapping to box sides (times the cell size)
 _REL_TOL = 1e-9
 _PATCH = 2  # the clearance patch spans i, j in [-_PATCH, _PATCH]
-#: (cell class, h, l, alpha) -> (clearance and its rib pair, free-length limit per unit t):
-#: the width limits of the last _WIDTH_LIMITS_SIZE cell geometries (they do not depend on t
-#: or the depth, so a sweep over t builds the clearance patch once, not per design)
+#: (cell class, h, l, alpha, chain offsets) -> (clearance m and its rib pair, free-length
+#: limit on t m): the width limits of the last _WIDTH_LIMITS_SIZE cell geometries (they do
+#: not depend on t or the depth, so a sweep over t builds the clearance patch once)
 _WIDTH_LIMITS: OrderedDict = OrderedDict()
 _WIDTH_LIMITS_SIZE = 256
 
@@ -239,12 +239,16 @@ class HoneycombCell:
 
     @cached_property
     def _width_limits(self):
-        """((min clearance m, its rib pair), free-length limit m): functions of the family,
-        h, l and alpha only, kept for recent geometries (``_WIDTH_LIMITS``)."""
-        key = (type(self), self.h, self.l, self.alpha)
+        """((min clearance m, its rib pair), free-length limit m): functions of the motif
+        (family, h, l, alpha and the chain offsets), not of t or the depth, kept for recent
+        geometries (``_WIDTH_LIMITS``; safe under threads: a lost race recomputes)."""
+        key = (type(self), self.h, self.l, self.alpha, *self.chain_offsets())
         limits = _WIDTH_LIMITS.get(key)
         if limits is not None:
-            _WIDTH_LIMITS.move_to_end(key)
+            try:
+                _WIDTH_LIMITS.move_to_end(key)
+            except KeyError:  # dropped by another thread meanwhile
+                pass
             return limits
         nodes, ribs, central = self._patch
         clearance = _graph.nonadjacent_clearance(nodes, ribs, central)
@@ -253,7 +257,10 @@ class HoneycombCell:
         limits = (clearance, float(np.min(length / per_t.sum(axis=1))))
         _WIDTH_LIMITS[key] = limits
         while len(_WIDTH_LIMITS) > _WIDTH_LIMITS_SIZE:
-            _WIDTH_LIMITS.popitem(last=False)
+            try:
+                _WIDTH_LIMITS.popitem(last=False)
+            except KeyError:
+                break
         return limits
 
     @property

@@ -93,7 +93,8 @@ def _planar_motion(e, conn, x, R, Da, Db):
     # cos phi]] in the plane: phi = atan2 of its first column, in (-pi, pi] (the 3D
     # kernel's logarithm takes the same angle through |axis| and the trace, 0.14 ms more
     # a call on S4, and agrees to rounding)
-    psi = (0.0, 0.0, math.atan2(q01 * p00 + q11 * p10, q00 * p00 + q10 * p10))
+    # (+ 0.0 makes a -0.0 sine +0.0: pi, not -pi, at a half turn)
+    psi = (0.0, 0.0, math.atan2(q01 * p00 + q11 * p10 + 0.0, q00 * p00 + q10 * p10))
     wx = x[ib, 0] - x[ia, 0]
     wy = x[ib, 1] - x[ia, 1]
     y0 = q00 * wx + q10 * wy  # y = Q_a^T w

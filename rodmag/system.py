@@ -174,7 +174,11 @@ def _constraint_rows(d: np.ndarray, fixed: np.ndarray, scale: float) -> np.ndarr
     a held rotation constant: the rows of nodes that hold the same DOFs span what those
     at the few points spanning the nodes' affine hull (``_affine_points``, to 1e-10 of
     ``scale``) span. So the rank needs at most 4 nodes per set of held DOFs instead of
-    every node (a planar lattice holds z, rx, ry at every node)."""
+    every node (a planar lattice holds z, rx, ry at every node). The span is the same in
+    exact arithmetic; near the rank threshold (supports within about 1e-10 of the
+    component's size of a degenerate line or plane) the check is stricter than a rank over
+    every node's rows, whose singular values grow as sqrt(nodes): such supports leave a
+    tangent singular to rounding, and they are refused."""
     code = fixed.astype(np.int64) @ (1 << np.arange(6))
     order = np.argsort(code, kind="stable")
     cuts = np.flatnonzero(np.diff(code[order])) + 1
