@@ -134,6 +134,7 @@ def _affine_points(d, nodes, tol):
     while k < 4:
         best = -1.0
         at = -1
+        b0 = b1 = b2 = 0.0
         for i in nodes:
             r0 = d[i, 0] - o[0]
             r1 = d[i, 1] - o[1]
@@ -147,20 +148,13 @@ def _affine_points(d, nodes, tol):
             if dist > best:
                 best = dist
                 at = i
+                b0, b1, b2 = r0, r1, r2  # the farthest point's offset from the hull
         if not best > tol * tol:
             break
-        r0 = d[at, 0] - o[0]
-        r1 = d[at, 1] - o[1]
-        r2 = d[at, 2] - o[2]
-        for j in range(k - 1):
-            c = r0 * q[j, 0] + r1 * q[j, 1] + r2 * q[j, 2]
-            r0 -= c * q[j, 0]
-            r1 -= c * q[j, 1]
-            r2 -= c * q[j, 2]
-        nr = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        q[k - 1, 0] = r0 / nr
-        q[k - 1, 1] = r1 / nr
-        q[k - 1, 2] = r2 / nr
+        nr = math.sqrt(best)
+        q[k - 1, 0] = b0 / nr
+        q[k - 1, 1] = b1 / nr
+        q[k - 1, 2] = b2 / nr
         picks[k] = at
         k += 1
     return picks[:k]
