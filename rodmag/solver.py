@@ -260,6 +260,17 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
                              pivots[0] if pivots else -1, max(pivots) if pivots else -1,
                              timed_out)
 
+    def tolerance(force_scale):
+        """The convergence tolerance on |r| (N) at a state of this force scale (N)."""
+        return options.rtol * force_scale + options.atol + system.roundoff_force
+
+    def trial_terms(trial):
+        """(|r|, r on the free DOFs, force scale, stretches positive) at a trial state; its
+        tangent stays at hand (``System.last_tangent``)."""
+        r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
+        r_t = system.reduce(r_t)
+        return float(_norm(r_t * scale_vec)), r_t, fs_t, pos_t
+
     r, K, _, fscale, positive = system._evaluate(state, lam)
     r = system.reduce(r)  # the residual on the free DOFs from here on
     rn = float(_norm(r * scale_vec))
@@ -267,7 +278,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
     for it in range(options.max_iterations + 1):
         if not np.isfinite(rn):
             return outcome(state, False, it, "residual is not finite")
-        if rn <= options.rtol * fscale + options.atol + system.roundoff_force:
+        if rn <= tolerance(fscale):
             inverted = _inversion(system, state, positive)
             if inverted:
                 return outcome(state, False, it, inverted)
@@ -298,28 +309,21 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
                      and residuals[-2] >= options.relax_skip_drop * residuals[-1])
         if options.relax_positions and alpha * max_angle > options.relax_angle and not quadratic:
             trial = system.apply(state, dq, alpha)
-            if alpha == 1.0 and _predicted_converged(residuals, options.rtol * fscale
-                                                     + options.atol + system.roundoff_force):
+            if alpha == 1.0 and _predicted_converged(residuals, tolerance(fscale)):
                 # the last iteration of a quadratic phase: the plain update, if it converges,
                 # is kept (the relaxation would move the positions below the tolerance)
-                r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
-                r_t = system.reduce(r_t)
-                rn_t = float(_norm(r_t * scale_vec))
-                if rn_t <= options.rtol * fs_t + options.atol + system.roundoff_force:
+                rn_t, r_t, fs_t, pos_t = trial_terms(trial)
+                if rn_t <= tolerance(fs_t):
                     best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
             if best is None:
                 trial = _relax_positions(system, trial, lam)
-                r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
-                r_t = system.reduce(r_t)
-                rn_t = float(_norm(r_t * scale_vec))
+                rn_t, r_t, fs_t, pos_t = trial_terms(trial)
                 if np.isfinite(rn_t):  # the relaxed state is taken as it is
                     best = (rn_t, trial, r_t, system.last_tangent(), fs_t, pos_t)
         n_trials = options.max_line_search + 1 if options.line_search else 1
         for _ls in range(n_trials if best is None else 0):
             trial = system.apply(state, dq, alpha)
-            r_t, _, _, fs_t, pos_t = system._evaluate(trial, lam, tangent=False)
-            r_t = system.reduce(r_t)
-            rn_t = float(_norm(r_t * scale_vec))
+            rn_t, r_t, fs_t, pos_t = trial_terms(trial)
             if np.isfinite(rn_t) and (best is None or rn_t < best[0]):
                 best = (rn_t, trial, r_t, None, fs_t, pos_t)
                 if rn_t <= (1.0 - 1e-4 * alpha) * rn:
@@ -335,8 +339,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         residuals.append(rn)
     return outcome(state, False, options.max_iterations,
                    f"no convergence in {options.max_iterations} iterations "
-                   f"(|r| = {rn:.3e}, tolerance "
-                   f"{options.rtol * fscale + options.atol + system.roundoff_force:.3e})")
+                   f"(|r| = {rn:.3e}, tolerance {tolerance(fscale):.3e})")
 
 
 @compile_time_apart
@@ -485,7 +488,7 @@ def solve(
         milestones.append((float(goal), state.x.copy(), state.R.copy()))
     # the last converged state was the last one evaluated, unless a failed increment
     # followed: its strains are then at hand (the planar kernel's equal element_strains'
-    # bit for bit)
+    # to rounding)
     warnings = strain_warnings(system, state,
                                system._strains if system._strains_of is state else None)
     return SolveResult(
