@@ -1114,13 +1114,22 @@ class LDLFactor:
         #: every pivot positive (K is positive definite, Sylvester's law): the factor is a
         #: completed Cholesky factor, whose solves are backward stable without a check
         self.positive_definite = bool(np.count_nonzero(D > 0.0) == D.size)
-        # ... if K is the symmetric matrix whose lower triangle was factorised: an engine
-        # tangent (assembled by a Pattern from symmetric element Hessians) or a matrix found
-        # symmetric to rounding here; a non-symmetric K keeps its solves checked
-        self._unchecked = self.positive_definite and (
-            getattr(K, "_rodmag_pattern", None) is not None or _symmetric(K))
         self._fallback = None
         self._Knorm_value = None
+        self._unchecked_value = None
+
+    @property
+    def _unchecked(self) -> bool:
+        """Solves need no backward-error check: every pivot positive, and K the symmetric
+        matrix whose lower triangle was factorised (an engine tangent, assembled by a
+        Pattern from symmetric element Hessians, or a matrix found symmetric to rounding on
+        the first solve; a non-symmetric K keeps its solves checked). A factor used only
+        for its inertia never pays for the symmetry test."""
+        if self._unchecked_value is None:
+            K = self.K
+            self._unchecked_value = self.positive_definite and (
+                getattr(K, "_rodmag_pattern", None) is not None or _symmetric(K))
+        return self._unchecked_value
 
     @property
     def _Knorm(self) -> float:
