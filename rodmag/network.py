@@ -127,19 +127,18 @@ def _per_rod(value, kind, name: str, m: int) -> list:
 
 
 def _element_counts(elements, m: int) -> np.ndarray:
-    """(m,) int64 element counts from an int or one per rod, each >= 1."""
-    if isinstance(elements, (int, np.integer)) and not isinstance(elements, bool):
-        if elements < 1:
-            raise ValueError(f"elements must be an integer >= 1, got {elements!r}")
-        return np.full(m, int(elements), dtype=np.int64)  # one count for all: checked once
-    items = np.broadcast_to(np.asarray(elements, dtype=object), (m,)) \
-        if np.ndim(elements) == 0 else list(elements)
-    if len(items) != m:
+    """(m,) int64 element counts from an int or one per rod, each >= 1 (one count for all
+    rods is checked once)."""
+    scalar = np.ndim(elements) == 0
+    items = [np.asarray(elements, dtype=object).item()] if scalar else list(elements)
+    if not scalar and len(items) != m:
         raise ValueError(f"elements must be an integer or {m} integers (one per rod), got "
                          f"{len(items)}")
     for v in items:
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise ValueError(f"elements must be an integer >= 1, got {v!r}")
+    if scalar:
+        return np.full(m, int(items[0]), dtype=np.int64)
     return np.array([int(v) for v in items], dtype=np.int64)
 
 
@@ -809,9 +808,10 @@ class Network:
         # (Da exp(psi0 / 2))^T M, as two matrix-vector products
         Mhat = M.copy()
         local = np.einsum("eji,ej->ei", Da[is_global], M[is_global])  # Da^T M
-        curved = np.flatnonzero(psi0[is_global].any(axis=1))  # exp(0) = I: straight ones as is
+        psi_g = psi0[is_global]
+        curved = np.flatnonzero(psi_g.any(axis=1))  # exp(0) = I: straight ones as they are
         if curved.size:
-            half = exp_so3_many(0.5 * psi0[is_global][curved])
+            half = exp_so3_many(0.5 * psi_g[curved])
             local[curved] = np.einsum("eji,ej->ei", half, local[curved])
         Mhat[is_global] = local
         mc = area[:, None] * Mhat
