@@ -20,23 +20,23 @@ def vector_norm(v) -> float:
 # the element kernel neither allocates nor touches reference counts (array views do).
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tdot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tcross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tskew(v):
     """skew(v) as a 9-tuple."""
     return (0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmm(A, B):
     """A @ B (9-tuples)."""
     return (
@@ -52,7 +52,7 @@ def _tmm(A, B):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmtm(A, B):
     """A.T @ B (9-tuples)."""
     return (
@@ -68,7 +68,7 @@ def _tmtm(A, B):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmmt(A, B):
     """A @ B.T (9-tuples)."""
     return (
@@ -84,7 +84,7 @@ def _tmmt(A, B):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmv(A, v):
     """A @ v (9-tuple, 3-tuple)."""
     return (
@@ -94,7 +94,7 @@ def _tmv(A, v):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmtv(A, v):
     """A.T @ v (9-tuple, 3-tuple)."""
     return (
@@ -104,13 +104,13 @@ def _tmtv(A, v):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tvec(a):
     """(3,) array -> 3-tuple."""
     return (a[0], a[1], a[2])
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmat(a):
     """(3, 3) array -> 9-tuple."""
     return (
@@ -126,7 +126,7 @@ def _tmat(a):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tten(a):
     """(3, 3, 3) array -> 27-tuple (row-major)."""
     return (
@@ -137,13 +137,13 @@ def _tten(a):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _trow3(a, i):
     """Row i of an (n, 3) array -> 3-tuple."""
     return (a[i, 0], a[i, 1], a[i, 2])
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _trow33(a, i):
     """a[i] of an (n, 3, 3) array -> 9-tuple."""
     return (
@@ -159,7 +159,7 @@ def _trow33(a, i):
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _trow333(a, i):
     """a[i] of an (n, 3, 3, 3) array -> 27-tuple (row-major)."""
     return (

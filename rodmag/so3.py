@@ -156,7 +156,7 @@ def _tmatrix(psi, alpha, beta, out):
     out[2, 1] += alpha * psi[0]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _tmatrix_t(psi, alpha, beta):
     """I + alpha skew(psi) + beta skew(psi)^2 as a row-major 9-tuple (psi a 3-tuple)."""
     p0, p1, p2 = psi
