@@ -116,18 +116,38 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
 # planar tangent's x, y, theta and its positions' x, y; the solve for b = 3 only): for a
 # constant b LLVM unrolls the b x b products (S4's tangent: the kernel 0.30 against 0.50 ms;
 # its position tangent: a factorisation 0.19 against 0.32 ms), at about 1.2 s of
-# compilation each on a cold cache; other sizes (b = 6 in 3D) run the generic kernel.
+# compilation each on a cold cache; other sizes (b = 6 in 3D) run the generic kernel. Each
+# size is a dispatcher of its own (``_NUMERIC``; the solves ``_block_solve_3`` and
+# ``_block_solve_any``), compiled when first used: a planar solve never compiles the generic
+# factorisation, and the warm-up's two workers compile different sizes side by side
+# (``rodmag.app.warmup``).
 
 
 @nb.njit(cache=True)
-def _block_numeric(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
-    """Right-looking block LDL^T (the layout of the module docstring): the kernel of
-    :func:`_block_numeric_b`, unrolled for b = 3 and 2. Returns its ``bad``."""
-    if b == 3:
-        return _block_numeric_b(3, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
-    if b == 2:
-        return _block_numeric_b(2, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+def _block_numeric_3(Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
+    """:func:`_block_numeric_b` for b = 3 (unrolled)."""
+    return _block_numeric_b(3, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+
+
+@nb.njit(cache=True)
+def _block_numeric_2(Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
+    """:func:`_block_numeric_b` for b = 2 (unrolled)."""
+    return _block_numeric_b(2, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+
+
+@nb.njit(cache=True)
+def _block_numeric_any(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
+    """:func:`_block_numeric_b` for any b (not unrolled)."""
     return _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+
+
+def _block_numeric(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
+    """Right-looking block LDL^T (:func:`_block_numeric_b`) by the kernel for block size b
+    (unrolled for 3 and 2). Returns its ``bad``."""
+    kernel = _NUMERIC.get(b)
+    if kernel is None:
+        return _block_numeric_any(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+    return kernel(Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
 
 
 @nb.njit(inline="always")
@@ -202,15 +222,26 @@ def _block_numeric_b(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
 
 
 @nb.njit(cache=True)
+def _block_solve_3(Lp, Li, V, D, slot, rhs, out):
+    """:func:`_block_solve_b` for b = 3 (unrolled)."""
+    _block_solve_b(3, Lp, Li, V, D, slot, rhs, out)
+
+
+@nb.njit(cache=True)
+def _block_solve_any(b, Lp, Li, V, D, slot, rhs, out):
+    """:func:`_block_solve_b` for any b (not unrolled)."""
+    _block_solve_b(b, Lp, Li, V, D, slot, rhs, out)
+
+
 def _block_solve(b, Lp, Li, V, D, slot, rhs, out):
     """out (n,) = x with K x = rhs from the block factor; slot (n,) the padded position of
     each of K's rows. out must not be rhs. Unrolled for b = 3 (S4's tangent: 0.19 against
     0.27 ms a solve, with the backward-error check); not for 2 (positions: 0.11 against
     0.16 ms), each size costing about 1 s of compilation on a cold cache."""
     if b == 3:
-        _block_solve_b(3, Lp, Li, V, D, slot, rhs, out)
+        _block_solve_3(Lp, Li, V, D, slot, rhs, out)
     else:
-        _block_solve_b(b, Lp, Li, V, D, slot, rhs, out)
+        _block_solve_any(b, Lp, Li, V, D, slot, rhs, out)
 
 
 @nb.njit(inline="always")
@@ -257,6 +288,10 @@ def _block_solve_b(b, Lp, Li, V, D, slot, rhs, out):
             x[xo + j] = s
     for i in range(slot.shape[0]):
         out[i] = x[slot[i]]
+
+
+#: The unrolled numeric kernels by block size (the rest: ``_block_numeric_any``).
+_NUMERIC = {3: _block_numeric_3, 2: _block_numeric_2}
 
 
 class BlockAnalysis:

@@ -161,15 +161,19 @@ def _tiny_solve() -> None:
 
 
 def _compile_elements() -> None:
-    """The 3D kernels (the element strains, the element kernel and the positions-only one),
-    called as a System calls them (the same argument types) but without building one: the
-    System's own kernels are the other worker's, so this part repeats none of them. The
-    strains, ``System.apply``'s kernel and the rigid-body check's come first: the other
-    worker needs them once its factorisation kernels are compiled
-    (:func:`_compile_planar`), and then loads them from the cache."""
+    """The 3D kernels (the element strains, the element kernel and the positions-only one,
+    the node-blocked factorisation's generic kernels, the rotation logarithm of results and
+    exports), called as a System and its solves
+    call them (the same argument types) but without building one: the System's own kernels
+    are the other worker's, so this part repeats none of them. The strains,
+    ``System.apply``'s kernel, the rigid-body check's and the generic block solve (a planar
+    solve's position relaxation uses it) come first: the other worker needs them once its
+    factorisation kernels are compiled (:func:`_compile_planar`), and then loads them from
+    the cache."""
     import numpy as np
 
     from rodmag.element import evaluate_elements, evaluate_positions
+    from rodmag.so3 import _log_so3
     from rodmag.system import _affine_points, _apply_increment, _components
 
     network, field = _tiny_cantilever(False)
@@ -186,11 +190,37 @@ def _compile_elements() -> None:
     _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
                 np.ascontiguousarray(conn[:, 1], dtype=np.int64))
     _affine_points(np.ascontiguousarray(x, dtype=float), np.arange(x.shape[0]), 1e-12)
+    _compile_generic_block_kernels(solve=True)
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
                       np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
                       strains=np.empty((n_el, 6)), ke_dofs=np.arange(12))
     evaluate_positions(el, x, R, B[0], 1.0)
+    _compile_generic_block_kernels(solve=False)
+    _log_so3(np.eye(3), np.empty(3))  # the results' and the VTU export's rotation vectors
+
+
+def _compile_generic_block_kernels(*, solve: bool, b: int = 6) -> None:
+    """The node-blocked factorisation's kernels for a block size without an unrolled kernel
+    (b = 6: a 3D tangent), ``solve`` its solve, else its numeric factorisation: on one dense
+    SPD diagonal block with the argument types of a ``BlockAnalysis``, without the
+    analysis's own kernels (the other worker's)."""
+    import numpy as np
+
+    from rodmag._blockldl import _block_numeric_any, _block_solve_any
+
+    A = 4.0 * np.eye(b) + 1.0
+    Lp = np.zeros(2, np.int64)
+    Li = np.empty(0, np.int32)
+    V = np.empty(b * b)
+    D = np.empty(b)
+    if not solve:
+        _block_numeric_any(b, Lp, np.zeros(2, np.int64), Li, np.arange(b * b, dtype=np.int64),
+                           A.ravel(), np.empty(0, np.int64), 1e-14, V, D)
+        return
+    V[:] = np.tril(np.full((b, b), 0.25), -1).ravel()  # any unit lower factor
+    D[:] = 4.0
+    _block_solve_any(b, Lp, Li, V, D, np.arange(b, dtype=np.int64), np.ones(b), np.empty(b))
 
 
 def _compile_factorisation() -> None:

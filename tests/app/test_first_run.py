@@ -282,15 +282,17 @@ def test_real_first_run_compiles_once(tmp_path):
 
 
 def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatch):
-    """The 3D worker's rigid-body check kernels and the factorisation part's backward-error
-    check are compiled (the latter needs an indefinite matrix: an SPD one's solves are not
-    checked) with the argument types a System and a checked solve use: a lattice System
-    built and an indefinite tangent solved afterwards add no signature."""
+    """The 3D worker's rigid-body check kernels, generic block factorisation and rotation
+    logarithm, and the factorisation part's backward-error check are compiled (the latter
+    needs an indefinite matrix: an SPD one's solves are not checked) with the argument
+    types a System, its solves and its results use: a 3D System built, its tangent
+    factorised by blocks of 6 and an indefinite one solved afterwards, and a result's
+    rotation read, add no signature."""
     import numpy as np
     import scipy.sparse as sp
 
     import rodmag as rm
-    from rodmag import linsolve, system
+    from rodmag import _blockldl, linsolve, so3, system
 
     warmup._compile_elements()
     checks = []
@@ -300,7 +302,8 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     assert checks  # the warm-up ran a checked solve
     monkeypatch.undo()
     kernels = (system._components, system._affine_points, linsolve._residual,
-               linsolve._max_row_abs_sum)
+               linsolve._max_row_abs_sum, _blockldl._block_numeric_any,
+               _blockldl._block_solve_any, so3._log_so3)
     assert all(len(k.signatures) == 1 for k in kernels)
     net = rm.Network()
     ids = net.add_nodes([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.01, 0]])
@@ -310,9 +313,13 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
     S = rm.System(net)
     K = S.evaluate(S.initial_state(), 0.0)[1]
+    spd = linsolve.factorize(K)
+    assert spd.kernel == "blocked" and spd.negative_pivots == 0
+    spd.solve(np.ones(K.shape[0]))
     Ks = sp.csr_matrix(K - 1.01 * abs(K).max() * sp.identity(K.shape[0]))
     Ks.sort_indices()
     f = linsolve.factorize(Ks)
     assert f.negative_pivots > 0
     f.solve(np.ones(K.shape[0]))
+    rm.solve(net, rm.UniformField([0.0, 0.0, 0.0])).rotation_vector(ids[1])
     assert all(len(k.signatures) == 1 for k in kernels)
