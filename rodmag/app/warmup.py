@@ -8,17 +8,17 @@ compilation, and, when :func:`kernel_cache_state` finds the cache cold, first pr
 ``compiling kernels (first run only)`` to stderr. After warming it reports the time spent,
 apart from the solve times, whenever it was noticeable.
 
-Two cores compile at once. numba compiles one function at a time, on one core, and the 3D
-element kernel alone is about half of the work. On a cold cache with a second core idle
-(``_SIDE_BY_SIDE_IDLE`` cores beyond the load average), :func:`warm_up` therefore first
-compiles in two worker processes side by side
-(``python -m rodmag.app.warmup PART``, :data:`PARTS`): one the 3D element kernel, the other
-everything a planar solve needs. Each writes its kernels into the shared numba cache; the
-tiny solves then run in this process and load them. The two parts share the element
-strains, ``System.apply``'s kernel and the rigid-body check's: the first worker compiles
-them first, while the second compiles the factorisation, and the second then loads them. A
-worker that fails or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what
-is missing itself, as on a busy machine or with one core.
+Two cores compile at once. numba compiles one function at a time, on one core. On a cold
+cache with a second core idle (``_SIDE_BY_SIDE_IDLE`` cores beyond the load average),
+:func:`warm_up` therefore compiles the 3D kernels in a worker process
+(``python -m rodmag.app.warmup elements``, :data:`WORKER_PARTS`) while this process
+compiles everything a planar solve needs (:data:`HERE_PART`); the worker writes its kernels
+into the shared numba cache and the tiny solves then load them. The two parts share the
+element strains, ``System.apply``'s kernel, the rigid-body check's and the generic block
+solve (the planar position relaxation's): the worker compiles them first, while this
+process compiles the factorisation, and this process then loads them. A worker that fails
+or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself,
+as it does on a busy machine or with one core.
 
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["ENGINE_MODULES", "CacheState", "kernel_cache_state", "warm_up",
-           "NOTICE_SECONDS", "PARTS", "PART_TIMEOUT"]
+           "NOTICE_SECONDS", "PARTS", "WORKER_PARTS", "HERE_PART", "PART_TIMEOUT"]
 
 #: The engine modules always inspected; every other loaded ``rodmag.*`` engine module
 #: (not ``rodmag.app``) is inspected too, so a new kernel module is never missed.
@@ -286,14 +286,22 @@ def _idle_cores(window: float = 0.25) -> float:
         return cores
 
 
-#: The parts compiled side by side on a cold cache, each in its own worker process.
+#: The parts compiled side by side on a cold cache (``python -m rodmag.app.warmup PART``
+#: runs one in a worker process).
 PARTS = {"elements": _compile_elements, "planar": _compile_planar}
+#: The parts :func:`warm_up` compiles in worker processes, and the one it compiles itself
+#: meanwhile (no second interpreter to start and no kernels to load back for it).
+WORKER_PARTS = ("elements",)
+HERE_PART = "planar"
 #: Seconds a compile worker may take before it is stopped (this process then compiles).
 PART_TIMEOUT = 600.0
 
 
-def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> bool:
-    """Run each of ``parts`` in a worker process at once; True when all of them succeeded.
+def _compile_side_by_side(parts=WORKER_PARTS, timeout: float = PART_TIMEOUT,
+                          here=None) -> bool:
+    """Run each of ``parts`` in a worker process at once, and ``here()`` (if given) in this
+    process meanwhile; True when all the workers succeeded. An exception of ``here`` stops
+    the workers and propagates.
 
     The workers import this very package: they run in its parent folder, which ``-m`` puts
     first on ``sys.path``, and which also leads their PYTHONPATH. (Run from the caller's
@@ -313,21 +321,25 @@ def _compile_side_by_side(parts=tuple(PARTS), timeout: float = PART_TIMEOUT) -> 
     env["PYTHONPATH"] = os.pathsep.join([root] + [os.path.abspath(p) for p in paths])
     procs = []
     try:
-        for part in parts:
-            procs.append(subprocess.Popen(
-                [sys.executable, "-m", "rodmag.app.warmup", part], env=env, cwd=root,
-                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL))
+        try:
+            for part in parts:
+                procs.append(subprocess.Popen(
+                    [sys.executable, "-m", "rodmag.app.warmup", part], env=env, cwd=root,
+                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL))
+        except OSError:  # no process could be started: this process compiles their parts
+            ok = False
+        else:
+            ok = True
         deadline = time.monotonic() + timeout
-        ok = True
+        if here is not None:
+            here()
         for proc in procs:
             try:
                 ok &= proc.wait(timeout=max(0.0, deadline - time.monotonic())) == 0
             except subprocess.TimeoutExpired:
                 ok = False
         return ok
-    except OSError:  # no process could be started: compile here
-        return False
     finally:
         for proc in procs:
             if proc.poll() is None:
@@ -352,7 +364,8 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
         _forget_stale(state)
     t0 = time.perf_counter()
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
-        _compile_side_by_side()  # what a failed worker missed, the tiny solves compile here
+        # what a failed worker missed, the tiny solves compile here
+        _compile_side_by_side(WORKER_PARTS, here=PARTS[HERE_PART])
     _tiny_solve()
     spent = time.perf_counter() - t0
     if state.cold:

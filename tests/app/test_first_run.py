@@ -106,7 +106,7 @@ def test_notice_comes_before_compiling(monkeypatch):
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
     monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
     monkeypatch.setattr(warmup, "_compile_side_by_side",
-                        lambda: seen.append(("workers", stream.getvalue())) or True)
+                        lambda *a, **k: seen.append(("workers", stream.getvalue())) or True)
     monkeypatch.setattr(warmup, "_tiny_solve",
                         lambda: seen.append(("here", stream.getvalue())))
     warmup.warm_up(stream)
@@ -124,7 +124,8 @@ def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, idle):
     monkeypatch.setattr(warmup.os, "cpu_count", lambda: cores)
     jiffies = iter([(0.0, 0.0), (100.0 * idle / (cores or 1), 100.0)])
     monkeypatch.setattr(warmup, "_cpu_times", lambda: next(jiffies))
-    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: seen.append("workers"))
+    monkeypatch.setattr(warmup, "_compile_side_by_side",
+                        lambda *a, **k: seen.append("workers"))
     monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append("here"))
     warmup.warm_up(io.StringIO())
     assert seen == ["here"]
@@ -182,7 +183,7 @@ def test_failed_or_slow_workers_report_false():
 def test_unwritable_cache_is_said(monkeypatch):
     stream = io.StringIO()
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: COLD)
-    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: True)
+    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda *a, **k: True)
     monkeypatch.setattr(warmup, "_tiny_solve", lambda: None)
     warmup.warm_up(stream)
     assert "every run compiles" in stream.getvalue()
@@ -200,7 +201,7 @@ def test_warm_cache_is_silent(monkeypatch):
 def test_cli_prints_the_notice_on_stderr(tmp_path, capsys, monkeypatch):
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
-    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda: True)
+    monkeypatch.setattr(warmup, "_compile_side_by_side", lambda *a, **k: True)
     assert cli.main(["cantilever", "--elements", "4", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr()
     assert "compiling kernels (first run only)" in out.err
@@ -257,9 +258,10 @@ def test_validate_passes_a_progress_callback_when_offered(tmp_path, monkeypatch)
 def test_real_first_run_compiles_once(tmp_path):
     """A fresh numba cache: the notice, then the compile; the second run is silent."""
     code = "from rodmag.app.warmup import warm_up; warm_up()"
-    # the first run compiles side by side whatever the load, and counts what this process
-    # itself compiles: the workers compile everything, the tiny solves here only load it
-    # (the split into PARTS is complete)
+    # the first run compiles side by side whatever the load, and records what this process
+    # itself compiles: the planar part while the worker compiles the 3D one, then nothing in
+    # the tiny solves, which only load the worker's kernels (the split into the parts is
+    # complete)
     first_code = (
         "from rodmag.app import warmup\n"
         "warmup._idle_cores = lambda: 2.0\n"
@@ -269,13 +271,27 @@ def test_real_first_run_compiles_once(tmp_path):
         "    def on_start(self, ev): pass\n"
         "    def on_end(self, ev): n.append(ev.data['dispatcher'].py_func.__qualname__)\n"
         "event.register('numba:compile', Count())\n"
-        + code + "\nprint(len(n), n[:5])")
+        "tiny = warmup._tiny_solve\n"
+        "def counted():\n"
+        "    n.append('|')\n"
+        "    tiny()\n"
+        "warmup._tiny_solve = counted\n"
+        + code + "\nprint(repr(n))")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     first = subprocess.run([sys.executable, "-c", first_code], env=env, capture_output=True,
                            text=True, timeout=900, check=True)
     assert first.stderr.startswith("compiling kernels (first run only)")
     assert "kernels compiled in" in first.stderr
-    assert first.stdout.startswith("0 []"), first.stdout
+    import ast
+
+    compiled = ast.literal_eval(first.stdout.strip().splitlines()[-1])
+    here, tiny = compiled[:compiled.index("|")], compiled[compiled.index("|") + 1:]
+    assert tiny == [], tiny
+    assert "_planar_range" in here and "_block_numeric_3" in here
+    # kernels a planar solve never needs (the shared ones, compiled by the worker first, are
+    # loaded here when it is done in time, and compiled here otherwise: a race for time only)
+    worker_only = {"_assemble_range", "_position_range", "_block_numeric_any"}
+    assert not worker_only & set(here), here
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=600, check=True)
     assert "compiling" not in second.stderr
