@@ -50,19 +50,39 @@ def build(n: int, t: float = 1.0e-3, elements_per_strut: int = 8):
     return geo, net
 
 
+def _timed_solve(net, model: str):
+    t0 = time.perf_counter()
+    res = rm.solve(net, rm.UniformField([0.0, 0.04, 0.0]), steps=1, magnetic_model=model)
+    return time.perf_counter() - t0, res
+
+
 def time_size(n: int, repeats: int, *, t: float, elements_per_strut: int, model: str):
     geo, net = build(n, t, elements_per_strut)
-    field = rm.UniformField([0.0, 0.04, 0.0])
     times, res = [], None
     for k in range(repeats + 1):  # the first solve is the warm-up
-        t0 = time.perf_counter()
-        res = rm.solve(net, field, steps=1, magnetic_model=model)
-        dt = time.perf_counter() - t0
+        dt, res = _timed_solve(net, model)
         if k > 0:
             times.append(dt)
     return dict(n=n, struts=geo.n_ribs, elements=net.n_elements, dofs=6 * net.n_nodes,
                 free_dofs=int(res.system.free.size), iterations=res.total_iterations,
-                converged=res.converged, time=statistics.median(times), repeats=repeats)
+                converged=res.converged, time=statistics.median(times), repeats=repeats,
+                network=net)
+
+
+def interleaved_exponent(small: dict, large: dict, rounds: int, model: str) -> list:
+    """The exponent between two sizes from solves seconds apart: in each round one solve of
+    each (warm networks of :func:`time_size`), the order alternating, and p =
+    log(t_large / t_small) / log(struts_large / struts_small). The machine's speed drifts
+    (here it alternates between phases about 1.45x apart, minutes long): two sizes timed
+    minutes apart can put the drift into p, two solves in a row rarely do. Returns
+    [(t_small, t_large, p)] per round."""
+    out = []
+    for k in range(rounds):
+        pair = (small, large) if k % 2 == 0 else (large, small)
+        t = {id(r): _timed_solve(r["network"], model)[0] for r in pair}
+        ts, tl = t[id(small)], t[id(large)]
+        out.append((ts, tl, float(np.log(tl / ts) / np.log(large["struts"] / small["struts"]))))
+    return out
 
 
 def time_cylinder(name, cell, n_around, n_along, *, field=None, strain=None, steps=1,
@@ -130,6 +150,9 @@ def main(argv=None) -> int:
     ap.add_argument("--elements", type=int, default=8, help="elements per strut")
     ap.add_argument("--model", default="continuum", choices=("continuum", "rotation"))
     ap.add_argument("--no-cylinders", action="store_true", help="skip the cylinder table")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="interleaved rounds of the two largest sizes for their exponent "
+                         "(0: none)")
     args = ap.parse_args(argv)
     sizes = args.sizes or (QUICK_SIZES if args.quick else SIZES)
     head = (f"{'array':>9} {'struts':>7} {'elements':>9} {'DOFs':>9} {'free':>9} "
@@ -152,6 +175,17 @@ def main(argv=None) -> int:
     if len(rows) >= 3:
         tail = fitted_exponent([r["struts"] for r in rows[-2:]], [r["time"] for r in rows[-2:]])
         print(f"exponent between the two largest sizes: {tail:.2f} (fixed costs hide it in p)")
+    if len(rows) >= 2 and args.rounds > 0:
+        small, large = rows[-2], rows[-1]
+        names = [f"{r['n']} x {r['n']}" for r in (small, large)]
+        print(f"interleaved: {names[0]} and {names[1]} solved in turn, the order alternating")
+        print(f"{'round':>5} {names[0] + ' (s)':>14} {names[1] + ' (s)':>16} {'p':>6}")
+        got = interleaved_exponent(small, large, args.rounds, args.model)
+        for k, (ts, tl, pk) in enumerate(got):
+            print(f"{k + 1:>5} {ts:>14.3f} {tl:>16.3f} {pk:>6.2f}")
+        ps = [g[2] for g in got]
+        print(f"exponent between the two largest sizes, interleaved: median p = "
+              f"{statistics.median(ps):.2f} (range {min(ps):.2f}-{max(ps):.2f}; target <= 1.1)")
     by_n = {r["n"]: r for r in rows}
     if 6 in by_n:
         print(f"S4 (6 x 6): {by_n[6]['time']:.3f} s (target < 0.5 s)")
