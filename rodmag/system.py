@@ -94,6 +94,23 @@ def _stored(v: np.ndarray) -> np.ndarray:
     return v if v.any() else np.broadcast_to(np.zeros(1), v.shape)
 
 
+def _row_max3(a: np.ndarray) -> np.ndarray:
+    """(n,) the largest of each row of a (n, 3): ``a.max(axis=1)``, in a twentieth of the
+    time on (n, 3) arrays (numpy reduces a short last axis slowly)."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _median(v: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1D float array by one partial sort (a fifth of the
+    time on S4's 2268 lengths): the middle value, or the mean of the two middle ones."""
+    n = v.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(v, k)[k])
+    lo, hi = np.partition(v, (k - 1, k))[k - 1:k + 1]
+    return float((lo + hi) / 2.0)
+
+
 def _rigid_modes(d: np.ndarray) -> np.ndarray:
     """(m, 6, 6) float: the six rigid-body modes (last axis: 3 translations, 3 rotations
     about the centre) at m nodes offset d (m, 3) m from the centre; axis 1 the node's DOFs."""
@@ -330,7 +347,7 @@ class System:
         self.symmetric_tangent = self.moment_tangent is None
         self._last_lam = 0.0
         self._last_x = self.X0
-        self.element_length = float(np.median(self.elements.reference_length))
+        self.element_length = _median(self.elements.reference_length)
         self._check_rigid_body_modes(fixed, master, tied)
         self.pattern = Pattern.cached(self.edofs, self.free_map, self.free_map)
         is_pos = np.zeros(self.n_dofs, dtype=bool)
@@ -383,11 +400,10 @@ class System:
         self._fe_dofs = self.edofs
         # the residual cannot be resolved below the rounding error of the stress resultants
         el = self.elements
-        self.roundoff_force = float(
-            _ROUNDOFF_FACTOR * np.finfo(float).eps
-            * np.sqrt(np.sum(el.stretch_shear_stiffness.max(axis=1) ** 2)
-                      + np.sum((el.bend_twist_stiffness.max(axis=1)
-                                / (el.reference_length * self.element_length)) ** 2)))
+        force = _row_max3(el.stretch_shear_stiffness)
+        moment = _row_max3(el.bend_twist_stiffness) / (el.reference_length * self.element_length)
+        self.roundoff_force = float(_ROUNDOFF_FACTOR * np.finfo(float).eps
+                                    * np.sqrt(force @ force + moment @ moment))
         # DOF scaling for norms: forces in N, moments divided by a length
         self.dof_scale = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / self.element_length)],
                                  self.n_nodes)
@@ -429,14 +445,18 @@ class System:
             return "an out-of-plane DOF is prescribed or tied with a non-zero value"
         if np.any(self.X0[:, 2] != self.X0[0, 2]):
             return "the reference nodes are not in one plane z = const"
-        for D in (el.reference_triad_a, el.reference_triad_b):
-            if (D[:, 0:2, 2].any() or D[:, 2, 0:2].any()
-                    or np.any(np.abs(D[:, 2, 2]) != 1.0)):
+        n_el = el.connectivity.shape[0]
+        Da = el.reference_triad_a.reshape(n_el, 9)  # row-major: D[i, j] is column 3 i + j
+        Db = el.reference_triad_b.reshape(n_el, 9)
+        for D in (Da, Db):  # D_02, D_12 (d1, d2 along z), D_20, D_21 (d3 off z), |D_22| = 1
+            if (D[:, 2].any() or D[:, 5].any() or D[:, 6].any() or D[:, 7].any()
+                    or (np.abs(D[:, 8]) != 1.0).any()):
                 return "a reference triad's d3 is not +-e_z"
-        if np.any(el.reference_triad_a[:, 2, 2] != el.reference_triad_b[:, 2, 2]):
+        if (Da[:, 8] != Db[:, 8]).any():
             return "an element's d3 changes sign between its ends"
-        if (el.reference_relative_translation[:, 2].any()
-                or el.reference_relative_rotation[:, 0:2].any()):
+        psi0 = el.reference_relative_rotation
+        if (el.reference_relative_translation[:, 2].any() or psi0[:, 0].any()
+                or psi0[:, 1].any()):
             return "a reference strain has an out-of-plane part"
         if not np.array_equal(self.pattern.local_dofs, PLANAR_LOCAL_DOFS):
             return (f"the free local DOFs are {self.pattern.local_dofs.tolist()}, not "

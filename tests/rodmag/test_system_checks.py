@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import rodmag as rm
-from rodmag.system import System, _rigid_modes
+from rodmag.system import System, _median, _rigid_modes, _row_max3
 
 
 def test_rigid_modes_are_translations_and_rotations():
@@ -201,3 +201,15 @@ def test_all_zero_motion_and_loads_are_not_stored():
     assert free.converged and moved.converged
     assert moved.position(c.tip)[1] == pytest.approx(c.network.reference_positions[c.tip, 1]
                                                      + 1e-4, abs=1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 8, 2268, 2269])
+def test_median_and_row_max_are_numpys(n):
+    """The System's element-length median and row maxima (the round-off scale) equal
+    numpy's np.median and max(axis=1), ties and repeated values included."""
+    rng = np.random.default_rng(n)
+    for v in (rng.random(n), np.round(rng.random(n), 1), np.full(n, 0.25)):
+        assert _median(v) == np.median(v)
+    a = rng.random((n, 3))
+    a[::3, 1] = a[::3, 2]  # ties
+    np.testing.assert_array_equal(_row_max3(a), a.max(axis=1))
