@@ -14,8 +14,8 @@ cache with a second core idle (``_SIDE_BY_SIDE_IDLE`` cores beyond the load aver
 (``python -m rodmag.app.warmup elements``, :data:`WORKER_PARTS`) while this process
 compiles everything a planar solve needs (:data:`HERE_PART`); the worker writes its kernels
 into the shared numba cache and the tiny solves then load them. The two parts share the
-element strains, ``System.apply``'s kernel, the rigid-body check's and the generic block
-solve (the planar position relaxation's): the worker compiles them first, while this
+element strains, ``System.apply``'s kernel, the rigid-body check's union-find and the
+generic block solve (the planar position relaxation's): the worker compiles them first, while this
 process compiles the factorisation, and this process then loads them. A worker that fails
 or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself,
 as it does on a busy machine or with one core.
@@ -163,18 +163,17 @@ def _tiny_solve() -> None:
 def _compile_elements() -> None:
     """The 3D kernels (the element strains, the element kernel and the positions-only one,
     the node-blocked factorisation's generic kernels, the rotation logarithm of results and
-    exports), called as a System and its solves
-    call them (the same argument types) but without building one: the System's own kernels
-    are the other worker's, so this part repeats none of them. The strains,
-    ``System.apply``'s kernel, the rigid-body check's and the generic block solve (a planar
-    solve's position relaxation uses it) come first: the other worker needs them once its
-    factorisation kernels are compiled (:func:`_compile_planar`), and then loads them from
-    the cache."""
+    exports), called as a System and its solves call them (the same argument types) but
+    without building one: the System's own kernels are the planar part's, so this part
+    repeats none of them. The strains, ``System.apply``'s kernel, the rigid-body check's
+    union-find and the generic block solve (a planar solve's position relaxation uses it)
+    come first: the planar part (:func:`_compile_planar`) needs them once its
+    factorisation kernels are compiled, and then loads them from the cache."""
     import numpy as np
 
     from rodmag.element import evaluate_elements, evaluate_positions
     from rodmag.so3 import _log_so3
-    from rodmag.system import _affine_points, _apply_increment, _components
+    from rodmag.system import _apply_increment, _components
 
     network, field = _tiny_cantilever(False)
     el = network._shared_element_arrays("continuum")  # compiles the element strains
@@ -184,12 +183,13 @@ def _compile_elements() -> None:
     # System.apply's kernel (3D rotation updates): the other worker needs it after its
     # first Newton step
     _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
-    # the rigid-body check's kernels (System._check_rigid_body_modes, _constraint_rows), with
-    # its argument types: the other worker's System needs them after its factorisation
+    # the rigid-body check's union-find (System._check_rigid_body_modes), with its argument
+    # types: the planar part's System needs it after its factorisation (its other kernel,
+    # _affine_points, the planar part compiles itself: the two parts then take about as
+    # long)
     conn = el.connectivity
     _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
                 np.ascontiguousarray(conn[:, 1], dtype=np.int64))
-    _affine_points(np.ascontiguousarray(x, dtype=float), np.arange(x.shape[0]), 1e-12)
     _compile_generic_block_kernels(solve=True)
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),

@@ -298,7 +298,7 @@ def test_real_first_run_compiles_once(tmp_path):
 
 
 def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatch):
-    """The 3D worker's rigid-body check kernels, generic block factorisation and rotation
+    """The 3D worker's rigid-body union-find, generic block factorisation and rotation
     logarithm, and the factorisation part's backward-error check are compiled (the latter
     needs an indefinite matrix: an SPD one's solves are not checked) with the argument
     types a System, its solves and its results use: a 3D System built, its tangent
@@ -317,10 +317,10 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     warmup._compile_factorisation()
     assert checks  # the warm-up ran a checked solve
     monkeypatch.undo()
-    kernels = (system._components, system._affine_points, linsolve._residual,
-               linsolve._max_row_abs_sum, _blockldl._block_numeric_any,
-               _blockldl._block_solve_any, so3._log_so3)
+    kernels = (system._components, linsolve._residual, linsolve._max_row_abs_sum,
+               _blockldl._block_numeric_any, _blockldl._block_solve_any, so3._log_so3)
     assert all(len(k.signatures) == 1 for k in kernels)
+    kernels += (system._affine_points,)  # compiled by the planar part's System
     net = rm.Network()
     ids = net.add_nodes([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.01, 0]])
     sec = rm.RectSection(width=1e-3, depth=1e-3)
