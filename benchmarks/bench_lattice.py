@@ -166,6 +166,8 @@ def main(argv=None) -> int:
         r = time_size(n, _repeats(n, args.repeats), t=args.t,
                       elements_per_strut=args.elements, model=args.model)
         rows.append(r)
+        if len(rows) > 2:  # only the two last sizes' networks are kept (interleaved rounds)
+            rows[-3].pop("network", None)
         print(f"{n:>4} x {n:<3} {r['struts']:>7} {r['elements']:>9} {r['dofs']:>9} "
               f"{r['free_dofs']:>9} {r['iterations']:>6} {str(r['converged']):>5} "
               f"{r['time']:>9.3f} {r['repeats']:>7}", flush=True)
@@ -175,8 +177,8 @@ def main(argv=None) -> int:
     if len(rows) >= 3:
         tail = fitted_exponent([r["struts"] for r in rows[-2:]], [r["time"] for r in rows[-2:]])
         print(f"exponent between the two largest sizes: {tail:.2f} (fixed costs hide it in p)")
-    if len(rows) >= 2 and args.rounds > 0:
-        small, large = rows[-2], rows[-1]
+    small, large = sorted(rows[-2:], key=lambda r: r["struts"]) if len(rows) >= 2 else (0, 0)
+    if args.rounds > 0 and small and small["struts"] < large["struts"]:
         names = [f"{r['n']} x {r['n']}" for r in (small, large)]
         print(f"interleaved: {names[0]} and {names[1]} solved in turn, the order alternating")
         print(f"{'round':>5} {names[0] + ' (s)':>14} {names[1] + ' (s)':>16} {'p':>6}")

@@ -6,7 +6,7 @@ matrix of dense b x b blocks (b the commonest group size: larger groups are spli
 groups of b rows, smaller ones padded with decoupled rows whose diagonal is max |K_ii|),
 and the factorisation becomes a
 right-looking block LDL^T with every block's place found once per pattern
-(:class:`BlockAnalysis`): the numeric kernel :func:`_block_numeric` is a flat sweep of
+(:class:`BlockAnalysis`): the numeric kernel :func:`_block_numeric_b` is a flat sweep of
 dense b x b products over precomputed targets, without the simplicial kernel's scattered
 single-entry updates (S4's tangent: 0.45 against 0.97 ms a factorisation,
 ``benchmarks/bench_linsolve.py``). A pattern must be structurally symmetric (every entry's
@@ -119,7 +119,7 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
 # compilation each on a cold cache; other sizes (b = 6 in 3D) run the generic kernel. Each
 # size is a dispatcher of its own (``_NUMERIC``; the solves ``_block_solve_3`` and
 # ``_block_solve_any``), compiled when first used: a planar solve never compiles the generic
-# factorisation, and the warm-up's two workers compile different sizes side by side
+# factorisation, and the warm-up's two parts compile different sizes side by side
 # (``rodmag.app.warmup``).
 
 

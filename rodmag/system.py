@@ -101,8 +101,9 @@ def _row_max3(a: np.ndarray) -> np.ndarray:
 
 
 def _median(v: np.ndarray) -> float:
-    """``np.median`` of a non-empty 1D float array by one partial sort (a fifth of the
-    time on S4's 2268 lengths): the middle value, or the mean of the two middle ones."""
+    """``np.median`` of a finite, non-empty 1D float array by one partial sort (a fifth of
+    the time on S4's 2268 lengths): the middle value, or the mean of the two middle ones.
+    (Not for NaN: np.median gives NaN, this a neighbour's value.)"""
     n = v.size
     k = n // 2
     if n % 2:
@@ -403,7 +404,7 @@ class System:
         force = _row_max3(el.stretch_shear_stiffness)
         moment = _row_max3(el.bend_twist_stiffness) / (el.reference_length * self.element_length)
         self.roundoff_force = float(_ROUNDOFF_FACTOR * np.finfo(float).eps
-                                    * np.sqrt(force @ force + moment @ moment))
+                                    * np.sqrt(np.sum(force ** 2) + np.sum(moment ** 2)))
         # DOF scaling for norms: forces in N, moments divided by a length
         self.dof_scale = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / self.element_length)],
                                  self.n_nodes)
@@ -448,7 +449,7 @@ class System:
         n_el = el.connectivity.shape[0]
         Da = el.reference_triad_a.reshape(n_el, 9)  # row-major: D[i, j] is column 3 i + j
         Db = el.reference_triad_b.reshape(n_el, 9)
-        for D in (Da, Db):  # D_02, D_12 (d1, d2 along z), D_20, D_21 (d3 off z), |D_22| = 1
+        for D in (Da, Db):  # columns d1 d2 d3: D_02, D_12 (d3's x, y), D_20, D_21 (d1's, d2's z)
             if (D[:, 2].any() or D[:, 5].any() or D[:, 6].any() or D[:, 7].any()
                     or (np.abs(D[:, 8]) != 1.0).any()):
                 return "a reference triad's d3 is not +-e_z"

@@ -153,11 +153,12 @@ def _tiny_cantilever(planar: bool):
 
 
 def _tiny_solve() -> None:
-    """A 4-element magnetic cantilever in 3D and a planar one: the kernels of a solve."""
+    """A 4-element magnetic cantilever in 3D and a planar one: the kernels of a solve, and
+    of reading a result's rotations (``SolveResult.rotation_vector``, the VTU export)."""
     import rodmag as rm
 
     for planar in (False, True):
-        rm.solve(*_tiny_cantilever(planar))
+        rm.solve(*_tiny_cantilever(planar)).rotation_vector(1)
 
 
 def _compile_elements() -> None:
@@ -180,8 +181,8 @@ def _compile_elements() -> None:
     n_el = el.connectivity.shape[0]
     x = network.reference_positions.copy()  # System.initial_state
     R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
-    # System.apply's kernel (3D rotation updates): the other worker needs it after its
-    # first Newton step
+    # System.apply's kernel (3D rotation updates): the planar part needs it after its first
+    # Newton step
     _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
     # the rigid-body check's union-find (System._check_rigid_body_modes), with its argument
     # types: the planar part's System needs it after its factorisation (its other kernel,
@@ -204,7 +205,7 @@ def _compile_generic_block_kernels(*, solve: bool, b: int = 6) -> None:
     """The node-blocked factorisation's kernels for a block size without an unrolled kernel
     (b = 6: a 3D tangent), ``solve`` its solve, else its numeric factorisation: on one dense
     SPD diagonal block with the argument types of a ``BlockAnalysis``, without the
-    analysis's own kernels (the other worker's)."""
+    analysis's own kernels (the planar part's)."""
     import numpy as np
 
     from rodmag._blockldl import _block_numeric_any, _block_solve_any
@@ -224,10 +225,11 @@ def _compile_generic_block_kernels(*, solve: bool, b: int = 6) -> None:
 
 
 def _compile_factorisation() -> None:
-    """The factorisation's kernels (analysis, node-blocked LDL^T with its branches for
-    every block size, solve, backward-error check) on a small SPD matrix with 3 rows a
-    node and the index types of a System's tangents (int32 CSR), and nothing else; then on
-    that matrix shifted to be indefinite, whose solve is checked (an SPD one's is not)."""
+    """The factorisation's kernels (analysis, the node-blocked LDL^T and solve for blocks
+    of 3, backward-error check; the blocks of 2 compile in the planar solve, the generic
+    kernels in the 3D part) on a small SPD matrix with 3 rows a node and the index types
+    of a System's tangents (int32 CSR), and nothing else; then on that matrix shifted to
+    be indefinite, whose solve is checked (an SPD one's is not)."""
     import numpy as np
     import scipy.sparse as sp
 
@@ -244,8 +246,8 @@ def _compile_factorisation() -> None:
 
 def _compile_planar() -> None:
     """Everything a planar solve needs (assembly, factorisation, the relaxation, ...). The
-    factorisation first: by its end the other worker (:func:`_compile_elements`) has
-    cached the element strains, which every solve needs from its start (building a
+    factorisation first: by its end the 3D part (:func:`_compile_elements`) has cached the
+    element strains, which every solve needs from its start (building a
     network's element arrays), so they are loaded, not compiled twice."""
     import rodmag as rm
 
@@ -253,9 +255,9 @@ def _compile_planar() -> None:
     rm.solve(*_tiny_cantilever(True))
 
 
-#: Idle cores needed to compile side by side (:func:`_idle_cores`): the workers repeat some
-#: work (imports, the small shared kernels, about 10 s of CPU in all), which only pays when
-#: the second worker gets a core of its own.
+#: Idle cores needed to compile side by side (:func:`_idle_cores`): the worker repeats some
+#: work (its interpreter, imports and numba's start, the small shared kernels when it is
+#: late), which only pays when it gets a core of its own.
 _SIDE_BY_SIDE_IDLE = 1.5
 
 
@@ -300,8 +302,9 @@ PART_TIMEOUT = 600.0
 def _compile_side_by_side(parts=WORKER_PARTS, timeout: float = PART_TIMEOUT,
                           here=None) -> bool:
     """Run each of ``parts`` in a worker process at once, and ``here()`` (if given) in this
-    process meanwhile; True when all the workers succeeded. An exception of ``here`` stops
-    the workers and propagates.
+    process meanwhile; True when all the workers and ``here`` succeeded. An exception of
+    ``here`` is not raised: the workers still finish, and what ``here`` did not compile the
+    tiny solves compile (and raise, if the failure is real).
 
     The workers import this very package: they run in its parent folder, which ``-m`` puts
     first on ``sys.path``, and which also leads their PYTHONPATH. (Run from the caller's
@@ -333,7 +336,10 @@ def _compile_side_by_side(parts=WORKER_PARTS, timeout: float = PART_TIMEOUT,
             ok = True
         deadline = time.monotonic() + timeout
         if here is not None:
-            here()
+            try:
+                here()
+            except Exception:  # noqa: BLE001 - the tiny solves redo it, and raise
+                ok = False
         for proc in procs:
             try:
                 ok &= proc.wait(timeout=max(0.0, deadline - time.monotonic())) == 0

@@ -56,6 +56,53 @@ def test_workers_get_absolute_cache_and_path_entries(tmp_path, monkeypatch):
     assert paths[1:] == [str(tmp_path / "lib"), str(tmp_path / "abs")]
 
 
+class _FakeWorker:
+    """A stand-in for ``subprocess.Popen``: records its start and its wait, exits 0."""
+
+    started: list = []
+
+    def __init__(self, args, **kw):
+        self.waited = False
+        _FakeWorker.started.append(self)
+
+    def wait(self, timeout=None):
+        self.waited = True
+        return 0
+
+    def poll(self):
+        return 0
+
+
+def test_a_failing_part_here_still_waits_for_the_worker(monkeypatch):
+    """The part compiled in this process raising does not stop the warm-up: the worker is
+    waited for, the result is False, and the tiny solves then compile what is missing."""
+    _FakeWorker.started = []
+    monkeypatch.setattr(warmup.subprocess, "Popen", _FakeWorker)
+
+    def here():
+        raise RuntimeError("a kernel failed to compile")
+
+    assert warmup._compile_side_by_side(("elements",), here=here) is False
+    assert len(_FakeWorker.started) == 1 and _FakeWorker.started[0].waited
+
+
+def test_no_worker_process_still_compiles_here(monkeypatch):
+    """No process can be started (OSError): the part here still runs; the result is
+    False, so that nothing relies on the worker's part."""
+    def refuse(*a, **k):
+        raise OSError("no more processes")
+
+    monkeypatch.setattr(warmup.subprocess, "Popen", refuse)
+    ran = []
+    assert warmup._compile_side_by_side(("elements",), here=lambda: ran.append(1)) is False
+    assert ran == [1]
+    ran.clear()
+    _FakeWorker.started = []
+    monkeypatch.setattr(warmup.subprocess, "Popen", _FakeWorker)
+    assert warmup._compile_side_by_side(("elements",), here=lambda: ran.append(1)) is True
+    assert ran == [1] and _FakeWorker.started[0].waited
+
+
 def test_a_stale_index_is_deleted_so_the_next_run_is_warm(tmp_path, monkeypatch):
     """An index older than its source (an upgrade) makes the cache cold; warming deletes it,
     so a kernel the warm-up never runs does not make every later run cold again (and the
@@ -117,7 +164,8 @@ def test_notice_comes_before_compiling(monkeypatch):
 
 @pytest.mark.parametrize("cores, idle", [(1, 1.0), (2, 0.5), (None, 1.0)])
 def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, idle):
-    """One core, or two with one of them busy: the workers would not run side by side."""
+    """One core, or two with one of them busy: the worker would not run beside this
+    process."""
     seen = []
     states = iter([COLD, WARM])
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
@@ -320,7 +368,9 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     kernels = (system._components, linsolve._residual, linsolve._max_row_abs_sum,
                _blockldl._block_numeric_any, _blockldl._block_solve_any, so3._log_so3)
     assert all(len(k.signatures) == 1 for k in kernels)
-    kernels += (system._affine_points,)  # compiled by the planar part's System
+    rm.System(*warmup._tiny_cantilever(True))  # the planar part's System: _affine_points
+    kernels += (system._affine_points,)
+    assert all(len(k.signatures) == 1 for k in kernels)
     net = rm.Network()
     ids = net.add_nodes([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.01, 0]])
     sec = rm.RectSection(width=1e-3, depth=1e-3)
