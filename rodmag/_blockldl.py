@@ -116,11 +116,11 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
 # planar tangent's x, y, theta and its positions' x, y; the solve for b = 3 only): for a
 # constant b LLVM unrolls the b x b products (S4's tangent: the kernel 0.30 against 0.50 ms;
 # its position tangent: a factorisation 0.19 against 0.32 ms), at about 1.2 s of
-# compilation each on a cold cache; other sizes (b = 6 in 3D) run the generic kernel. Each
-# size is a dispatcher of its own (``_NUMERIC``; the solves ``_block_solve_3`` and
-# ``_block_solve_any``), compiled when first used: a planar solve never compiles the generic
-# factorisation, and the warm-up's two parts compile different sizes side by side
-# (``rodmag.app.warmup``).
+# compilation each on a cold cache; other sizes run the generic kernel (a 3D node's 6 DOFs
+# are two blocks of 3: ``linsolve._block_analysis``). Each size is a dispatcher of its own
+# (``_NUMERIC``; the solves ``_block_solve_3`` and ``_block_solve_any``), compiled when
+# first used: neither a planar nor a 3D rod solve compiles the generic factorisation, and
+# the warm-up's two parts compile different kernels side by side (``rodmag.app.warmup``).
 
 
 @nb.njit(cache=True)

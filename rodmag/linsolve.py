@@ -895,10 +895,14 @@ def _block_analysis(indptr, indices, like, max_padding=None):
     first = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
     counts = np.diff(np.r_[first, n])
     # b: the commonest group size (the DOFs of a node; the largest of equally common
-    # ones); a larger group (consecutive nodes with one pattern, e.g. the two nodes of
-    # a single-element rod) is split into groups of at most b rows
+    # ones), 3 for a multiple of 3 (a 3D node's 6 DOFs are two blocks of 3: the unrolled
+    # kernel, twice as fast as the generic one on a 3D cantilever's tangent); a larger
+    # group (consecutive nodes with one pattern, e.g. the two nodes of a single-element
+    # rod) is split into groups of at most b rows
     sizes = np.bincount(counts)
     b = int(np.flatnonzero(sizes == sizes.max())[-1])
+    if b % 3 == 0:
+        b = 3
     if counts.max() > b:
         sub = (np.arange(n) - first[group]) // b
         group = np.cumsum(np.r_[True, (group[1:] != group[:-1]) | (sub[1:] != sub[:-1])]) - 1

@@ -14,8 +14,8 @@ cache with a second core idle (``_SIDE_BY_SIDE_IDLE`` cores beyond the load aver
 (``python -m rodmag.app.warmup elements``, :data:`WORKER_PARTS`) while this process
 compiles everything a planar solve needs (:data:`HERE_PART`); the worker writes its kernels
 into the shared numba cache and the tiny solves then load them. The two parts share the
-element strains, ``System.apply``'s kernel, the rigid-body check's union-find and the
-generic block solve (the planar position relaxation's): the worker compiles them first, while this
+element strains, ``System.apply``'s kernel, the rigid-body check's and the generic block
+solve (the planar position relaxation's): the worker compiles them first, while this
 process compiles the factorisation, and this process then loads them. A worker that fails
 or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself,
 as it does on a busy machine or with one core.
@@ -162,19 +162,19 @@ def _tiny_solve() -> None:
 
 
 def _compile_elements() -> None:
-    """The 3D kernels (the element strains, the element kernel and the positions-only one,
-    the node-blocked factorisation's generic kernels, the rotation logarithm of results and
-    exports), called as a System and its solves call them (the same argument types) but
-    without building one: the System's own kernels are the planar part's, so this part
-    repeats none of them. The strains, ``System.apply``'s kernel, the rigid-body check's
-    union-find and the generic block solve (a planar solve's position relaxation uses it)
-    come first: the planar part (:func:`_compile_planar`) needs them once its
-    factorisation kernels are compiled, and then loads them from the cache."""
+    """The 3D kernels (the element strains, the element kernel and the positions-only one, the
+    node-blocked generic solve, the rotation logarithm of results and exports), called as a
+    System and its solves call them (the same argument types) but without building one: the
+    System's own kernels are the planar part's, so this part repeats none of them. The
+    strains, ``System.apply``'s kernel, the rigid-body check's and the generic block solve (a
+    planar solve's position relaxation uses it) come first: the planar part
+    (:func:`_compile_planar`) needs them once its factorisation kernels are compiled, and
+    then loads them from the cache."""
     import numpy as np
 
     from rodmag.element import evaluate_elements, evaluate_positions
     from rodmag.so3 import _log_so3
-    from rodmag.system import _apply_increment, _components
+    from rodmag.system import _affine_points, _apply_increment, _components
 
     network, field = _tiny_cantilever(False)
     el = network._shared_element_arrays("continuum")  # compiles the element strains
@@ -184,52 +184,41 @@ def _compile_elements() -> None:
     # System.apply's kernel (3D rotation updates): the planar part needs it after its first
     # Newton step
     _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
-    # the rigid-body check's union-find (System._check_rigid_body_modes), with its argument
-    # types: the planar part's System needs it after its factorisation (its other kernel,
-    # _affine_points, the planar part compiles itself: the two parts then take about as
-    # long)
+    # the rigid-body check's kernels (System._check_rigid_body_modes, _constraint_rows), with
+    # its argument types: the planar part's System needs them after its factorisation
     conn = el.connectivity
     _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
                 np.ascontiguousarray(conn[:, 1], dtype=np.int64))
-    _compile_generic_block_kernels(solve=True)
+    _affine_points(np.ascontiguousarray(x, dtype=float), np.arange(x.shape[0]), 1e-12)
+    _compile_generic_block_solve()
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
                       np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
                       strains=np.empty((n_el, 6)), ke_dofs=np.arange(12))
     evaluate_positions(el, x, R, B[0], 1.0)
-    _compile_generic_block_kernels(solve=False)
     _log_so3(np.eye(3), np.empty(3))  # the results' and the VTU export's rotation vectors
 
 
-def _compile_generic_block_kernels(*, solve: bool, b: int = 6) -> None:
-    """The node-blocked factorisation's kernels for a block size without an unrolled kernel
-    (b = 6: a 3D tangent), ``solve`` its solve, else its numeric factorisation: on one dense
-    SPD diagonal block with the argument types of a ``BlockAnalysis``, without the
-    analysis's own kernels (the planar part's)."""
+def _compile_generic_block_solve(b: int = 2) -> None:
+    """The node-blocked solve for block sizes without an unrolled one (b = 2: the planar
+    position relaxation's), on one dense SPD diagonal block factor with the argument types
+    of a ``BlockAnalysis``, without the analysis's own kernels (the planar part's)."""
     import numpy as np
 
-    from rodmag._blockldl import _block_numeric_any, _block_solve_any
+    from rodmag._blockldl import _block_solve_any
 
-    A = 4.0 * np.eye(b) + 1.0
-    Lp = np.zeros(2, np.int64)
-    Li = np.empty(0, np.int32)
-    V = np.empty(b * b)
-    D = np.empty(b)
-    if not solve:
-        _block_numeric_any(b, Lp, np.zeros(2, np.int64), Li, np.arange(b * b, dtype=np.int64),
-                           A.ravel(), np.empty(0, np.int64), 1e-14, V, D)
-        return
-    V[:] = np.tril(np.full((b, b), 0.25), -1).ravel()  # any unit lower factor
-    D[:] = 4.0
-    _block_solve_any(b, Lp, Li, V, D, np.arange(b, dtype=np.int64), np.ones(b), np.empty(b))
+    V = np.tril(np.full((b, b), 0.25), -1).ravel()  # a unit lower factor
+    _block_solve_any(b, np.zeros(2, np.int64), np.empty(0, np.int32), V, np.full(b, 4.0),
+                     np.arange(b, dtype=np.int64), np.ones(b), np.empty(b))
 
 
 def _compile_factorisation() -> None:
-    """The factorisation's kernels (analysis, the node-blocked LDL^T and solve for blocks
-    of 3, backward-error check; the blocks of 2 compile in the planar solve, the generic
-    kernels in the 3D part) on a small SPD matrix with 3 rows a node and the index types
-    of a System's tangents (int32 CSR), and nothing else; then on that matrix shifted to
-    be indefinite, whose solve is checked (an SPD one's is not)."""
+    """The factorisation's kernels (analysis, the node-blocked LDL^T and solve for blocks of 3,
+    which 3D tangents use too, backward-error check; the factorisation for blocks of 2
+    compiles in the planar solve, the generic solve in the 3D part) on a small SPD matrix
+    with 3 rows a node and the index types of a System's tangents (int32 CSR), and nothing
+    else; then on that matrix shifted to be indefinite, whose solve is checked (an SPD one's
+    is not)."""
     import numpy as np
     import scipy.sparse as sp
 

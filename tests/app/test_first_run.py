@@ -338,7 +338,7 @@ def test_real_first_run_compiles_once(tmp_path):
     assert "_planar_range" in here and "_block_numeric_3" in here
     # kernels a planar solve never needs (the shared ones, compiled by the worker first, are
     # loaded here when it is done in time, and compiled here otherwise: a race for time only)
-    worker_only = {"_assemble_range", "_position_range", "_block_numeric_any"}
+    worker_only = {"_assemble_range", "_position_range", "_block_solve_any"}
     assert not worker_only & set(here), here
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=600, check=True)
@@ -346,12 +346,12 @@ def test_real_first_run_compiles_once(tmp_path):
 
 
 def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatch):
-    """The 3D worker's rigid-body union-find, generic block factorisation and rotation
-    logarithm, and the factorisation part's backward-error check are compiled (the latter
-    needs an indefinite matrix: an SPD one's solves are not checked) with the argument
-    types a System, its solves and its results use: a 3D System built, its tangent
-    factorised by blocks of 6 and an indefinite one solved afterwards, and a result's
-    rotation read, add no signature."""
+    """The 3D worker's rigid-body check kernels, generic block solve and rotation logarithm,
+    and the factorisation part's block kernels and backward-error check are compiled (the
+    latter needs an indefinite matrix: an SPD one's solves are not checked) with the
+    argument types a System, its solves and its results use: a 3D System built, its
+    tangent factorised by blocks of 3 and an indefinite one solved afterwards, and a
+    result's rotation read, add no signature."""
     import numpy as np
     import scipy.sparse as sp
 
@@ -365,11 +365,11 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     warmup._compile_factorisation()
     assert checks  # the warm-up ran a checked solve
     monkeypatch.undo()
-    kernels = (system._components, linsolve._residual, linsolve._max_row_abs_sum,
-               _blockldl._block_numeric_any, _blockldl._block_solve_any, so3._log_so3)
+    kernels = (system._components, system._affine_points, linsolve._residual,
+               linsolve._max_row_abs_sum, _blockldl._block_numeric_3, _blockldl._block_solve_3,
+               _blockldl._block_solve_any, so3._log_so3)
     assert all(len(k.signatures) == 1 for k in kernels)
-    rm.System(*warmup._tiny_cantilever(True))  # the planar part's System: _affine_points
-    kernels += (system._affine_points,)
+    rm.System(*warmup._tiny_cantilever(True))  # the planar part's System
     assert all(len(k.signatures) == 1 for k in kernels)
     net = rm.Network()
     ids = net.add_nodes([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.01, 0]])
@@ -379,8 +379,8 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
     S = rm.System(net)
     K = S.evaluate(S.initial_state(), 0.0)[1]
-    spd = linsolve.factorize(K)
-    assert spd.kernel == "blocked" and spd.negative_pivots == 0
+    spd = linsolve.factorize(K)  # blocks of 3 (a 3D node's 6 DOFs split in two)
+    assert spd.kernel == "blocked" and spd.negative_pivots == 0 and spd._sym.block.b == 3
     spd.solve(np.ones(K.shape[0]))
     Ks = sp.csr_matrix(K - 1.01 * abs(K).max() * sp.identity(K.shape[0]))
     Ks.sort_indices()

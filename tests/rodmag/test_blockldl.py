@@ -56,7 +56,8 @@ def _drop_dofs(K, rng, fraction):
     return Kr
 
 
-@pytest.mark.parametrize("bs", [2, 3, 4, 6])  # unrolled (2, 3) and generic (4, 6) kernels
+# unrolled (2, 3), generic (4, 5) kernels; groups of 6 (a 3D node) split into two of 3
+@pytest.mark.parametrize("bs", [2, 3, 4, 5, 6])
 @pytest.mark.parametrize("kind", ["spd", "dominant", "shifted"])
 def test_block_factor_is_the_dense_ldl_in_block_order(monkeypatch, bs, kind):
     _fresh(monkeypatch)
@@ -64,7 +65,8 @@ def test_block_factor_is_the_dense_ldl_in_block_order(monkeypatch, bs, kind):
     f = ls._ldl(K)
     assert isinstance(f, ls.LDLFactor) and f.kernel == "blocked"
     blk = f._sym.block
-    assert blk.b == bs and blk.G == K.shape[0] // bs and blk.padding == 0
+    b = 3 if bs % 3 == 0 else bs
+    assert blk.b == b and blk.G == K.shape[0] // b and blk.padding == 0
     Lref, Dref = _slow_ldl(_dense_padded(K, blk, 1.0))
     scale = np.abs(Dref).max()
     assert np.allclose(f.D, Dref, rtol=1e-9, atol=1e-11 * scale)
