@@ -109,7 +109,7 @@ def _stages(bar):
 def _cmd_demo(args) -> int:
     out = _out_folder(args.out, ("s4.png", "cantilever.png"))
     out.mkdir(parents=True, exist_ok=True)
-    warm_up()
+    warm_up(planar_only=True)  # S4 and the cantilever are planar: no 3D kernel compiles
     with _bar(1 if args.cantilever else 2, "rodmag demo", not args.no_progress) as bar:
         if not args.cantilever:
             bar.set_postfix_str("S4 array", refresh=True)
@@ -125,7 +125,7 @@ def _cmd_demo(args) -> int:
             print(f"wrote {png}")
         bar.set_postfix_str("cantilever", refresh=True)
         bar.clear()
-        png = cantilever_demo(out)
+        png = cantilever_demo(out, planar=True)
         bar.update(1)
     print(f"wrote {png}")
     return 0

@@ -33,8 +33,14 @@ def print_table(rows, headers, out=None):
         print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)), file=out)
 
 
-def cantilever_demo(out_dir: Path, load: float = 10.0, elements: int = 50) -> Path:
-    """Hard-magnetic cantilever against the elastica; prints a table, writes a PNG and VTU."""
+def cantilever_demo(out_dir: Path, load: float = 10.0, elements: int = 50,
+                    planar: bool = False) -> Path:
+    """Hard-magnetic cantilever against the elastica; prints a table, writes a PNG and VTU.
+
+    The cantilever bends in its plane (M along x, B along y). ``planar`` holds every node's
+    out-of-plane DOFs (z, theta_x, theta_y), so that the System uses the planar kernel
+    (equal to the 3D one on such models to rounding: ``rodmag.planar``); ``rodmag demo``
+    does, so that a first run compiles the planar kernels only."""
     mat = paper_material()
     L, B = 15e-3, 0.01
     sec = rm.Section(area=1e-2, I2=1e-12, I3=1e-12, J=2e-12)  # inextensible limit
@@ -49,6 +55,8 @@ def cantilever_demo(out_dir: Path, load: float = 10.0, elements: int = 50) -> Pa
     ax.plot(xs * L * 1e3, ys * L * 1e3, "k-", lw=4, alpha=0.25, label="elastica (scipy)")
     for model, style in (("continuum", "C0o-"), ("rotation", "C1.--")):
         c = rm.cantilever(L, sec, mat, elements=elements, magnetization=[M, 0, 0])
+        if planar:
+            c.network.fix(list(range(c.network.n_nodes)), "z", "rx", "ry")
         res = rm.solve(c.network, rm.UniformField([0, B, 0]), magnetic_model=model)
         tip = res.position(c.tip)
         err = np.linalg.norm(tip[:2] / L - ref.tip)
@@ -68,7 +76,7 @@ def cantilever_demo(out_dir: Path, load: float = 10.0, elements: int = 50) -> Pa
     png = out_dir / "cantilever.png"
     fig.savefig(png, dpi=120)
     print(f"Hard-magnetic cantilever, L = 15 mm, {elements} elements, B = {B} T along y, "
-          f"normalised load {load:g}")
+          f"normalised load {load:g}" + (" (in its plane: the planar kernel)" if planar else ""))
     print_table(rows, ["model", "tip x (mm)", "tip y (mm)", "elastica x", "elastica y",
                         "error / L", "Newton its", "time (ms)"])
     return png

@@ -20,13 +20,20 @@ process compiles the factorisation, and this process then loads them. A worker t
 or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself,
 as it does on a busy machine or with one core.
 
+``rodmag demo`` solves planar models only (S4 and a cantilever bending in its plane), and
+warms up with ``planar_only``: the worker then compiles the planar System's kernels
+(:data:`PLANAR_WORKER_PARTS`) while this process compiles the factorisation's, about three
+quarters of the full warm-up's time. The 3D kernels are then compiled at the first full
+warm-up (any other command), which finds them missing (:data:`MARKERS`) and says so.
+
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
 beside the source in ``__pycache__`` or under ``NUMBA_CACHE_DIR``). The cache is *cold* when
-no engine kernel has an index, or when an index is older than its source file (numba would
-recompile it). Kernels a plain solve never uses have no index and are not counted; a stale
-index is deleted when warming up, so that a kernel the warm-up does not run (after an
-upgrade, say) does not leave the cache looking cold for ever.
+no engine kernel has an index, when an index is older than its source file (numba would
+recompile it), or when a marker kernel of the part asked for has none (:data:`MARKERS`: the
+3D part after a planar-only warm-up). Other kernels a plain solve never uses have no index
+and are not counted; a stale index is deleted when warming up, so that a kernel the warm-up
+does not run (after an upgrade, say) does not leave the cache looking cold for ever.
 """
 
 from __future__ import annotations
@@ -39,7 +46,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["ENGINE_MODULES", "CacheState", "kernel_cache_state", "warm_up",
-           "NOTICE_SECONDS", "PARTS", "WORKER_PARTS", "HERE_PART", "PART_TIMEOUT"]
+           "NOTICE_SECONDS", "PARTS", "WORKER_PARTS", "HERE_PART", "PLANAR_WORKER_PARTS",
+           "MARKERS", "PART_TIMEOUT"]
 
 #: The engine modules always inspected; every other loaded ``rodmag.*`` engine module
 #: (not ``rodmag.app``) is inspected too, so a new kernel module is never missed.
@@ -68,6 +76,8 @@ class CacheState:
     folder : the cache folder (of the first kernel), or None.
     jit_disabled : ``NUMBA_DISABLE_JIT`` is set: nothing compiles.
     stale_files : the stale index files; stale_sources : their kernels' source files.
+    missing : how many of the marker kernels asked for (``kernel_cache_state(markers)``)
+        have no index: a part of the engine that was never compiled.
     """
 
     kernels: int
@@ -77,13 +87,14 @@ class CacheState:
     jit_disabled: bool = False
     stale_files: tuple = ()
     stale_sources: tuple = ()
+    missing: int = 0
 
     @property
     def cold(self) -> bool:
         """True when a solve now would compile (see the module docstring)."""
         if self.jit_disabled or self.kernels == 0:
             return False
-        return self.indexed == 0 or self.stale > 0
+        return self.indexed == 0 or self.stale > 0 or self.missing > 0
 
 
 def _dispatchers():
@@ -101,11 +112,13 @@ def _dispatchers():
                 yield mod, obj
 
 
-def kernel_cache_state() -> CacheState:
-    """Inspect numba's cache for the engine kernels (no compilation; see the docstring)."""
+def kernel_cache_state(markers=()) -> CacheState:
+    """Inspect numba's cache for the engine kernels (no compilation; see the docstring).
+    ``markers``: kernels ("module.function", e.g. :data:`MARKERS` of a part) whose missing
+    index makes the cache cold: a part never compiled, while others were."""
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return CacheState(0, 0, 0, None, jit_disabled=True)
-    kernels = indexed = 0
+    kernels = indexed = missing = 0
     stale = []
     folder = None
     for mod, disp in _dispatchers():
@@ -116,6 +129,8 @@ def kernel_cache_state() -> CacheState:
             continue
         folder = folder or index.parent
         if not index.exists():
+            name = getattr(getattr(disp, "py_func", None), "__name__", "")
+            missing += f"{getattr(mod, '__name__', '')}.{name}" in markers
             continue
         if index.stat().st_mtime < Path(mod.__file__).stat().st_mtime:
             stale.append((index, mod.__file__))
@@ -123,7 +138,7 @@ def kernel_cache_state() -> CacheState:
             indexed += 1
     return CacheState(kernels, indexed, len(stale), folder,
                       stale_files=tuple(i for i, _ in stale),
-                      stale_sources=tuple(f for _, f in stale))
+                      stale_sources=tuple(f for _, f in stale), missing=missing)
 
 
 def _forget_stale(state: CacheState) -> None:
@@ -152,12 +167,13 @@ def _tiny_cantilever(planar: bool):
     return c.network, rm.UniformField([0.0, 0.01, 0.0])
 
 
-def _tiny_solve() -> None:
-    """A 4-element magnetic cantilever in 3D and a planar one: the kernels of a solve, and
-    of reading a result's rotations (``SolveResult.rotation_vector``, the VTU export)."""
+def _tiny_solve(planar_only: bool = False) -> None:
+    """A 4-element magnetic cantilever in 3D (unless ``planar_only``) and a planar one: the
+    kernels of a solve, and of reading a result's rotations (``SolveResult.rotation_vector``,
+    the VTU export)."""
     import rodmag as rm
 
-    for planar in (False, True):
+    for planar in (True,) if planar_only else (False, True):
         rm.solve(*_tiny_cantilever(planar)).rotation_vector(1)
 
 
@@ -174,22 +190,14 @@ def _compile_elements() -> None:
 
     from rodmag.element import evaluate_elements, evaluate_positions
     from rodmag.so3 import _log_so3
-    from rodmag.system import _affine_points, _apply_increment, _components
 
     network, field = _tiny_cantilever(False)
     el = network._shared_element_arrays("continuum")  # compiles the element strains
     n_el = el.connectivity.shape[0]
     x = network.reference_positions.copy()  # System.initial_state
     R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
-    # System.apply's kernel (3D rotation updates): the planar part needs it after its first
-    # Newton step
-    _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
-    # the rigid-body check's kernels (System._check_rigid_body_modes, _constraint_rows), with
-    # its argument types: the planar part's System needs them after its factorisation
-    conn = el.connectivity
-    _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
-                np.ascontiguousarray(conn[:, 1], dtype=np.int64))
-    _affine_points(np.ascontiguousarray(x, dtype=float), np.arange(x.shape[0]), 1e-12)
+    # the planar part needs these after its factorisation
+    _compile_state_and_checks(x, el.connectivity)
     _compile_generic_block_solve()
     B, dB, d2B = field.evaluate(np.zeros((1, 3)))
     evaluate_elements(el, x, R, B, dB, d2B, 1.0, np.empty((n_el, 12)),
@@ -197,6 +205,34 @@ def _compile_elements() -> None:
                       strains=np.empty((n_el, 6)), ke_dofs=np.arange(12))
     evaluate_positions(el, x, R, B[0], 1.0)
     _log_so3(np.eye(3), np.empty(3))  # the results' and the VTU export's rotation vectors
+
+
+def _compile_state_and_checks(x, conn) -> None:
+    """``System.apply``'s kernel (the rotation updates) and the rigid-body check's
+    (``System._check_rigid_body_modes``, ``_constraint_rows``), with the argument types a
+    System passes, without building one: x (n, 3) float node positions, conn (n_el, 2)
+    int64 element ends."""
+    import numpy as np
+
+    from rodmag.system import _affine_points, _apply_increment, _components
+
+    x = np.ascontiguousarray(x, dtype=float)
+    R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
+    _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
+    _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
+                np.ascontiguousarray(conn[:, 1], dtype=np.int64))
+    _affine_points(x, np.arange(x.shape[0]), 1e-12)
+
+
+def _compile_planar_solver() -> None:
+    """The other part of a planar-only warm-up (beside :func:`_compile_planar_system`): the
+    state update and the rigid-body check first (the System needs them early), then the
+    factorisation's kernels, the position relaxation's blocks of 2 included."""
+    import numpy as np
+
+    _compile_state_and_checks(np.array([[0.0, 0, 0], [0.005, 0, 0], [0.01, 0, 0]]),
+                              np.array([[0, 1], [1, 2]], dtype=np.int64))
+    _compile_factorisation(positions=True)
 
 
 def _compile_generic_block_solve(b: int = 2) -> None:
@@ -212,7 +248,7 @@ def _compile_generic_block_solve(b: int = 2) -> None:
                      np.arange(b, dtype=np.int64), np.ones(b), np.empty(b))
 
 
-def _compile_factorisation() -> None:
+def _compile_factorisation(positions: bool = False) -> None:
     """The factorisation's kernels (analysis, the node-blocked LDL^T and solve for blocks of 3,
     which 3D tangents use too, backward-error check; the factorisation for blocks of 2
     compiles in the planar solve, the generic solve in the 3D part) on a small SPD matrix
@@ -231,6 +267,10 @@ def _compile_factorisation() -> None:
     factorize(K).solve(b)
     K.data -= 20.0 * (K.indices == np.repeat(np.arange(K.shape[0]), np.diff(K.indptr)))
     factorize(K).solve(b)  # K - 20 I: indefinite (eigenvalues 7.1 to 33.7), its solve checked
+    if positions:  # 2 rows a node, as the planar position relaxation's tangent
+        K2 = sp.csr_matrix(np.kron(chain, np.ones((2, 2)) + 2.0 * np.eye(2)))
+        K2.sort_indices()
+        factorize(K2).solve(np.ones(K2.shape[0]))
 
 
 def _compile_planar() -> None:
@@ -242,6 +282,26 @@ def _compile_planar() -> None:
 
     _compile_factorisation()
     rm.solve(*_tiny_cantilever(True))
+
+
+def _compile_planar_system() -> None:
+    """The planar System's own kernels, called as the solver calls them on the tiny planar
+    cantilever: its build (element strains, patterns, the rigid-body check), the planar
+    element and positions kernels with their assembly, the state update, the rotation
+    logarithm of results and exports; not the factorisation (:func:`_compile_factorisation`
+    with ``positions``, the other part of a planar-only warm-up)."""
+    import numpy as np
+
+    from rodmag.so3 import _log_so3
+    from rodmag.system import System
+
+    S = System(*_tiny_cantilever(True))
+    state = S.initial_state()
+    S._evaluate(state, 1.0)
+    S.position_terms(state, 1.0)
+    state = S.apply(state, S.expand(np.full(S.n_free, 1e-6), 0.0))
+    S._evaluate(state, 1.0)
+    _log_so3(np.eye(3), np.empty(3))
 
 
 #: Idle cores needed to compile side by side (:func:`_idle_cores`): the worker repeats some
@@ -279,11 +339,19 @@ def _idle_cores(window: float = 0.25) -> float:
 
 #: The parts compiled side by side on a cold cache (``python -m rodmag.app.warmup PART``
 #: runs one in a worker process).
-PARTS = {"elements": _compile_elements, "planar": _compile_planar}
+PARTS = {"elements": _compile_elements, "planar": _compile_planar,
+         "planar-system": _compile_planar_system}
 #: The parts :func:`warm_up` compiles in worker processes, and the one it compiles itself
 #: meanwhile (no second interpreter to start and no kernels to load back for it).
 WORKER_PARTS = ("elements",)
 HERE_PART = "planar"
+#: A planar-only warm-up (``warm_up(planar_only=True)``): the worker compiles the planar
+#: System's kernels while this process compiles the factorisation's.
+PLANAR_WORKER_PARTS = ("planar-system",)
+#: Kernels whose missing index makes the cache cold for a warm-up of each kind: the 3D ones
+#: are compiled only by a full warm-up (or a 3D solve), not by a planar-only one.
+MARKERS = {"planar": ("rodmag.planar._planar_range", "rodmag._blockldl._block_numeric_3"),
+           "3d": ("rodmag.element._assemble_range",)}
 #: Seconds a compile worker may take before it is stopped (this process then compiles).
 PART_TIMEOUT = 600.0
 
@@ -342,7 +410,7 @@ def _compile_side_by_side(parts=WORKER_PARTS, timeout: float = PART_TIMEOUT,
                 proc.wait()
 
 
-def warm_up(stream=None, *, quiet: bool = False) -> float:
+def warm_up(stream=None, *, quiet: bool = False, planar_only: bool = False) -> float:
     """Load (or compile) the engine kernels before any timed solve; returns the seconds spent.
 
     When the cache is cold, ``compiling kernels (first run only) ...`` is printed to
@@ -350,9 +418,14 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     included in the solve times)``. A warm cache prints nothing unless loading took longer
     than :data:`NOTICE_SECONDS`. If the cache is still cold after compiling (its folder is
     not writable), the message says every run will compile. ``quiet`` prints nothing.
+    ``planar_only`` loads or compiles only what planar solves need (``rodmag demo``): the
+    planar System's kernels in a worker while this process compiles the factorisation's;
+    the 3D kernels then compile at the first warm-up without it, which finds them missing
+    (:data:`MARKERS`) and says so.
     """
     stream = sys.stderr if stream is None else stream
-    state = kernel_cache_state()
+    markers = MARKERS["planar"] + (() if planar_only else MARKERS["3d"])
+    state = kernel_cache_state(markers)
     say = (lambda text: None) if quiet else (lambda text: print(text, file=stream, flush=True))
     if state.cold:
         say("compiling kernels (first run only) ...")
@@ -360,11 +433,17 @@ def warm_up(stream=None, *, quiet: bool = False) -> float:
     t0 = time.perf_counter()
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
         # what a failed worker missed, the tiny solves compile here
-        _compile_side_by_side(WORKER_PARTS, here=PARTS[HERE_PART])
-    _tiny_solve()
+        if planar_only:
+            _compile_side_by_side(PLANAR_WORKER_PARTS, here=_compile_planar_solver)
+        else:
+            _compile_side_by_side(WORKER_PARTS, here=PARTS[HERE_PART])
+    if planar_only:
+        _tiny_solve(planar_only=True)
+    else:
+        _tiny_solve()
     spent = time.perf_counter() - t0
     if state.cold:
-        after = kernel_cache_state()
+        after = kernel_cache_state(markers)
         if after.cold:
             say(f"kernels compiled in {spent:.1f} s (not included in the solve times); the "
                 f"numba cache {str(after.folder)!r} could not be written, so every run "

@@ -26,3 +26,16 @@ def test_cantilever_demo_matches_the_elastica(tmp_path, capsys):
     assert len(rows) == 2
     for r in rows:
         assert float(r[5]) < 1e-3  # tip error / L against the elastica at 20 elements
+
+
+def test_the_planar_cantilever_demo_prints_the_3d_tips(tmp_path, capsys):
+    """``rodmag demo`` solves the cantilever with the planar kernel (it bends in its
+    plane): the tips it prints are the 3D model's, to the digits printed."""
+    def tips(planar):
+        demo.cantilever_demo(tmp_path, load=3.0, elements=20, planar=planar)
+        out = capsys.readouterr().out
+        assert ("the planar kernel" in out) is planar
+        return [ln.split()[:3] for ln in out.splitlines()
+                if ln.startswith(("continuum", "rotation"))]
+
+    assert tips(True) == tips(False)

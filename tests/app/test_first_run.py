@@ -150,7 +150,7 @@ def test_notice_comes_before_compiling(monkeypatch):
     stream = io.StringIO()
     seen = []
     states = iter([COLD, WARM])
-    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda *a: next(states))
     monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
     monkeypatch.setattr(warmup, "_compile_side_by_side",
                         lambda *a, **k: seen.append(("workers", stream.getvalue())) or True)
@@ -168,7 +168,7 @@ def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, idle):
     process."""
     seen = []
     states = iter([COLD, WARM])
-    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda *a: next(states))
     monkeypatch.setattr(warmup.os, "cpu_count", lambda: cores)
     jiffies = iter([(0.0, 0.0), (100.0 * idle / (cores or 1), 100.0)])
     monkeypatch.setattr(warmup, "_cpu_times", lambda: next(jiffies))
@@ -230,7 +230,7 @@ def test_failed_or_slow_workers_report_false():
 
 def test_unwritable_cache_is_said(monkeypatch):
     stream = io.StringIO()
-    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: COLD)
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda *a: COLD)
     monkeypatch.setattr(warmup, "_compile_side_by_side", lambda *a, **k: True)
     monkeypatch.setattr(warmup, "_tiny_solve", lambda: None)
     warmup.warm_up(stream)
@@ -239,7 +239,7 @@ def test_unwritable_cache_is_said(monkeypatch):
 
 def test_warm_cache_is_silent(monkeypatch):
     stream = io.StringIO()
-    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: WARM)
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda *a: WARM)
     spent = warmup.warm_up(stream)
     assert spent < warmup.NOTICE_SECONDS or stream.getvalue().startswith("kernels loaded")
     if spent < warmup.NOTICE_SECONDS:
@@ -248,7 +248,7 @@ def test_warm_cache_is_silent(monkeypatch):
 
 def test_cli_prints_the_notice_on_stderr(tmp_path, capsys, monkeypatch):
     states = iter([COLD, WARM])
-    monkeypatch.setattr(warmup, "kernel_cache_state", lambda: next(states))
+    monkeypatch.setattr(warmup, "kernel_cache_state", lambda *a: next(states))
     monkeypatch.setattr(warmup, "_compile_side_by_side", lambda *a, **k: True)
     assert cli.main(["cantilever", "--elements", "4", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr()
@@ -343,6 +343,54 @@ def test_real_first_run_compiles_once(tmp_path):
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=600, check=True)
     assert "compiling" not in second.stderr
+
+
+def test_missing_marker_kernels_make_the_cache_cold():
+    assert warmup.CacheState(5, 5, 0, None, missing=1).cold
+    assert not warmup.CacheState(5, 5, 0, None, missing=0).cold
+
+
+@pytest.mark.slow
+def test_planar_only_warm_up_then_the_3d_part(tmp_path):
+    """A fresh cache: the planar-only warm-up (``rodmag demo``) compiles no 3D kernel and its
+    tiny solves compile nothing; a full warm-up afterwards finds the 3D kernels missing,
+    says so and compiles them; a third run is silent."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    first_code = (
+        "from rodmag.app import warmup\n"
+        "warmup._idle_cores = lambda: 2.0\n"
+        "from numba.core import event\n"
+        "n = []\n"
+        "class Count(event.Listener):\n"
+        "    def on_start(self, ev): pass\n"
+        "    def on_end(self, ev): n.append(ev.data['dispatcher'].py_func.__qualname__)\n"
+        "event.register('numba:compile', Count())\n"
+        "tiny = warmup._tiny_solve\n"
+        "def counted(*a, **k):\n"
+        "    n.append('|')\n"
+        "    tiny(*a, **k)\n"
+        "warmup._tiny_solve = counted\n"
+        "warmup.warm_up(planar_only=True)\n"
+        "print(repr(n))")
+    first = subprocess.run([sys.executable, "-c", first_code], env=env, capture_output=True,
+                           text=True, timeout=900, check=True)
+    assert first.stderr.startswith("compiling kernels (first run only)")
+    import ast
+
+    compiled = ast.literal_eval(first.stdout.strip().splitlines()[-1])
+    assert compiled[compiled.index("|") + 1:] == []
+    assert "_block_numeric_3" in compiled and "_assemble_range" not in compiled
+    indexes = [p.name for p in tmp_path.rglob("*.nbi")]
+    assert any("_planar_range" in i for i in indexes)
+    assert not any("_assemble_range" in i for i in indexes)
+    full = "from rodmag.app.warmup import warm_up; warm_up()"
+    second = subprocess.run([sys.executable, "-c", full], env=env, capture_output=True,
+                            text=True, timeout=900, check=True)
+    assert second.stderr.startswith("compiling kernels (first run only)")
+    assert any("_assemble_range" in p.name for p in tmp_path.rglob("*.nbi"))
+    third = subprocess.run([sys.executable, "-c", full], env=env, capture_output=True,
+                           text=True, timeout=600, check=True)
+    assert "compiling" not in third.stderr
 
 
 def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatch):
