@@ -58,6 +58,7 @@ def cantilever_demo(out_dir: Path, load: float = 10.0, elements: int = 50,
         if planar:
             c.network.fix(list(range(c.network.n_nodes)), "z", "rx", "ry")
         res = rm.solve(c.network, rm.UniformField([0, B, 0]), magnetic_model=model)
+        ran_planar = res.system.planar
         tip = res.position(c.tip)
         err = np.linalg.norm(tip[:2] / L - ref.tip)
         rows.append((model, f"{tip[0] * 1e3:.4f}", f"{tip[1] * 1e3:.4f}",
@@ -76,7 +77,8 @@ def cantilever_demo(out_dir: Path, load: float = 10.0, elements: int = 50,
     png = out_dir / "cantilever.png"
     fig.savefig(png, dpi=120)
     print(f"Hard-magnetic cantilever, L = 15 mm, {elements} elements, B = {B} T along y, "
-          f"normalised load {load:g}" + (" (in its plane: the planar kernel)" if planar else ""))
+          f"normalised load {load:g}"
+          + (" (in its plane: the planar kernel)" if ran_planar else ""))
     print_table(rows, ["model", "tip x (mm)", "tip y (mm)", "elastica x", "elastica y",
                         "error / L", "Newton its", "time (ms)"])
     return png

@@ -24,7 +24,10 @@ as it does on a busy machine or with one core.
 warms up with ``planar_only``: the worker then compiles the planar System's kernels
 (:data:`PLANAR_WORKER_PARTS`) while this process compiles the factorisation's, about three
 quarters of the full warm-up's time. The 3D kernels are then compiled at the first full
-warm-up (any other command), which finds them missing (:data:`MARKERS`) and says so.
+warm-up (``rodmag cantilever``, ``solve``, or ``warm_up()``), which finds them missing
+(:data:`MARKERS`) and says so. (``sweep`` compiles in each worker's own warm-up;
+``design`` and ``validate`` compile at their first 3D solves, and a SolveResult's
+``compile_time`` holds that time.)
 
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
@@ -52,7 +55,7 @@ __all__ = ["ENGINE_MODULES", "CacheState", "kernel_cache_state", "warm_up",
 #: The engine modules always inspected; every other loaded ``rodmag.*`` engine module
 #: (not ``rodmag.app``) is inspected too, so a new kernel module is never missed.
 ENGINE_MODULES = ("rodmag.so3", "rodmag._linalg", "rodmag.element", "rodmag.assembly",
-                  "rodmag.system", "rodmag.linsolve")
+                  "rodmag.system", "rodmag.linsolve", "rodmag.planar", "rodmag._blockldl")
 
 
 def _engine_modules() -> list[str]:
@@ -76,8 +79,8 @@ class CacheState:
     folder : the cache folder (of the first kernel), or None.
     jit_disabled : ``NUMBA_DISABLE_JIT`` is set: nothing compiles.
     stale_files : the stale index files; stale_sources : their kernels' source files.
-    missing : how many of the marker kernels asked for (``kernel_cache_state(markers)``)
-        have no index: a part of the engine that was never compiled.
+    missing : how many marker kernels asked for (``kernel_cache_state(markers)``) have no
+    index: a part of the engine that was never compiled.
     """
 
     kernels: int
@@ -217,11 +220,12 @@ def _compile_state_and_checks(x, conn) -> None:
     from rodmag.system import _affine_points, _apply_increment, _components
 
     x = np.ascontiguousarray(x, dtype=float)
-    R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
-    _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
+    # the rigid-body check first: a System needs it when built, the update only later
     _components(x.shape[0], np.ascontiguousarray(conn[:, 0], dtype=np.int64),
                 np.ascontiguousarray(conn[:, 1], dtype=np.int64))
     _affine_points(x, np.arange(x.shape[0]), 1e-12)
+    R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
+    _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
 
 
 def _compile_planar_solver() -> None:
@@ -250,11 +254,12 @@ def _compile_generic_block_solve(b: int = 2) -> None:
 
 def _compile_factorisation(positions: bool = False) -> None:
     """The factorisation's kernels (analysis, the node-blocked LDL^T and solve for blocks of 3,
-    which 3D tangents use too, backward-error check; the factorisation for blocks of 2
-    compiles in the planar solve, the generic solve in the 3D part) on a small SPD matrix
-    with 3 rows a node and the index types of a System's tangents (int32 CSR), and nothing
-    else; then on that matrix shifted to be indefinite, whose solve is checked (an SPD one's
-    is not)."""
+    which 3D tangents use too, backward-error check) on a small SPD matrix with 3 rows a
+    node and the index types of a System's tangents (int32 CSR), and nothing else; then on
+    that matrix shifted to be indefinite, whose solve is checked (an SPD one's is not).
+    ``positions``: also a matrix with 2 rows a node (the planar position relaxation's
+    blocks of 2: their factorisation and the generic solve). Without it the full warm-up's
+    planar solve compiles the former, and its 3D part the latter."""
     import numpy as np
     import scipy.sparse as sp
 
@@ -349,9 +354,11 @@ HERE_PART = "planar"
 #: System's kernels while this process compiles the factorisation's.
 PLANAR_WORKER_PARTS = ("planar-system",)
 #: Kernels whose missing index makes the cache cold for a warm-up of each kind: the 3D ones
-#: are compiled only by a full warm-up (or a 3D solve), not by a planar-only one.
-MARKERS = {"planar": ("rodmag.planar._planar_range", "rodmag._blockldl._block_numeric_3"),
-           "3d": ("rodmag.element._assemble_range",)}
+#: are compiled only by a full warm-up (or a 3D solve), not by a planar-only one. Element
+#: kernels only: every solve runs them, whatever the linear-solver backend
+#: (``RODMAG_LINSOLVE=superlu`` never runs the LDL^T kernels).
+MARKERS = {"planar": ("rodmag.planar._planar_range",),
+           "3d": ("rodmag.element._assemble_range", "rodmag.element._position_range")}
 #: Seconds a compile worker may take before it is stopped (this process then compiles).
 PART_TIMEOUT = 600.0
 

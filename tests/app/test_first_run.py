@@ -345,9 +345,49 @@ def test_real_first_run_compiles_once(tmp_path):
     assert "compiling" not in second.stderr
 
 
-def test_missing_marker_kernels_make_the_cache_cold():
+def test_missing_marker_kernels_make_the_cache_cold(tmp_path, monkeypatch):
+    """A marker kernel without an index makes the cache cold; other kernels without one do
+    not; every marker names a cached engine kernel the state inspects."""
+    from types import SimpleNamespace
+
     assert warmup.CacheState(5, 5, 0, None, missing=1).cold
     assert not warmup.CacheState(5, 5, 0, None, missing=0).cold
+    names = {f"{m.__name__}.{d.py_func.__name__}" for m, d in warmup._dispatchers()}
+    for markers in warmup.MARKERS.values():
+        assert set(markers) <= names
+    source = tmp_path / "kernels.py"
+    source.write_text("# older than the index")
+    have = tmp_path / "have.nbi"
+    have.write_text("index")
+    mod = SimpleNamespace(__name__="rodmag.fake", __file__=str(source))
+
+    def disp(name, index):
+        return SimpleNamespace(py_func=SimpleNamespace(__name__=name), _cache=SimpleNamespace(
+            _cache_file=SimpleNamespace(_index_path=str(index))))
+
+    monkeypatch.setattr(warmup, "_dispatchers", lambda: iter([
+        (mod, disp("have", have)), (mod, disp("marker", tmp_path / "none.nbi")),
+        (mod, disp("other", tmp_path / "none2.nbi"))]))
+    assert not warmup.kernel_cache_state().cold
+    assert not warmup.kernel_cache_state(("rodmag.fake.other2",)).cold
+    state = warmup.kernel_cache_state(("rodmag.fake.marker",))
+    assert state.cold and state.missing == 1 and state.indexed == 1
+
+
+def test_the_demo_warms_up_the_planar_kernels_only(monkeypatch, tmp_path):
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def fake(*a, **k):
+        seen.append(k)
+        raise Stop
+
+    monkeypatch.setattr(cli, "warm_up", fake)
+    code = cli.main(["demo", "--out", str(tmp_path / "d"), "--no-progress"])
+    assert code != 0  # stopped right after the warm-up call
+    assert seen == [{"planar_only": True}]
 
 
 @pytest.mark.slow
