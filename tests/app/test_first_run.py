@@ -302,6 +302,24 @@ def test_validate_passes_a_progress_callback_when_offered(tmp_path, monkeypatch)
     assert seen["progress"] is None
 
 
+#: A first run's prelude: side by side whatever the load, and every compile this process
+#: makes recorded in ``n``, with "|" where the tiny solves begin.
+_COUNTING = (
+    "from rodmag.app import warmup\n"
+    "warmup._idle_cores = lambda: 2.0\n"
+    "from numba.core import event\n"
+    "n = []\n"
+    "class Count(event.Listener):\n"
+    "    def on_start(self, ev): pass\n"
+    "    def on_end(self, ev): n.append(ev.data['dispatcher'].py_func.__qualname__)\n"
+    "event.register('numba:compile', Count())\n"
+    "tiny = warmup._tiny_solve\n"
+    "def counted(*a, **k):\n"
+    "    n.append('|')\n"
+    "    tiny(*a, **k)\n"
+    "warmup._tiny_solve = counted\n")
+
+
 @pytest.mark.slow
 def test_real_first_run_compiles_once(tmp_path):
     """A fresh numba cache: the notice, then the compile; the second run is silent."""
@@ -310,21 +328,7 @@ def test_real_first_run_compiles_once(tmp_path):
     # itself compiles: the planar part while the worker compiles the 3D one, then nothing in
     # the tiny solves, which only load the worker's kernels (the split into the parts is
     # complete)
-    first_code = (
-        "from rodmag.app import warmup\n"
-        "warmup._idle_cores = lambda: 2.0\n"
-        "from numba.core import event\n"
-        "n = []\n"
-        "class Count(event.Listener):\n"
-        "    def on_start(self, ev): pass\n"
-        "    def on_end(self, ev): n.append(ev.data['dispatcher'].py_func.__qualname__)\n"
-        "event.register('numba:compile', Count())\n"
-        "tiny = warmup._tiny_solve\n"
-        "def counted():\n"
-        "    n.append('|')\n"
-        "    tiny()\n"
-        "warmup._tiny_solve = counted\n"
-        + code + "\nprint(repr(n))")
+    first_code = _COUNTING + code + "\nprint(repr(n))"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     first = subprocess.run([sys.executable, "-c", first_code], env=env, capture_output=True,
                            text=True, timeout=900, check=True)
@@ -396,22 +400,7 @@ def test_planar_only_warm_up_then_the_3d_part(tmp_path):
     tiny solves compile nothing; a full warm-up afterwards finds the 3D kernels missing,
     says so and compiles them; a third run is silent."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    first_code = (
-        "from rodmag.app import warmup\n"
-        "warmup._idle_cores = lambda: 2.0\n"
-        "from numba.core import event\n"
-        "n = []\n"
-        "class Count(event.Listener):\n"
-        "    def on_start(self, ev): pass\n"
-        "    def on_end(self, ev): n.append(ev.data['dispatcher'].py_func.__qualname__)\n"
-        "event.register('numba:compile', Count())\n"
-        "tiny = warmup._tiny_solve\n"
-        "def counted(*a, **k):\n"
-        "    n.append('|')\n"
-        "    tiny(*a, **k)\n"
-        "warmup._tiny_solve = counted\n"
-        "warmup.warm_up(planar_only=True)\n"
-        "print(repr(n))")
+    first_code = _COUNTING + "warmup.warm_up(planar_only=True)\nprint(repr(n))"
     first = subprocess.run([sys.executable, "-c", first_code], env=env, capture_output=True,
                            text=True, timeout=900, check=True)
     assert first.stderr.startswith("compiling kernels (first run only)")
