@@ -118,7 +118,7 @@ def _block_assembly(indptr, indices, gpos, local, Lp, Li, b):
 # its position tangent: a factorisation 0.19 against 0.32 ms), at about 1.2 s of
 # compilation each on a cold cache; other sizes run the generic kernel (a 3D node's 6 DOFs
 # are two blocks of 3: ``linsolve._block_analysis``). Each size is a dispatcher of its own
-# (``_NUMERIC``; the solves ``_block_solve_3`` and ``_block_solve_any``), compiled when
+# (``_block_numeric_3``, ``_2``, ``_any``; ``_block_solve_3``, ``_any``), compiled when
 # first used: neither a planar nor a 3D rod solve compiles the generic factorisation, and
 # the warm-up's two parts compile different kernels side by side (``rodmag.app.warmup``).
 
@@ -144,10 +144,11 @@ def _block_numeric_any(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
 def _block_numeric(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D):
     """Right-looking block LDL^T (:func:`_block_numeric_b`) by the kernel for block size b
     (unrolled for 3 and 2). Returns its ``bad``."""
-    kernel = _NUMERIC.get(b)
-    if kernel is None:
-        return _block_numeric_any(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
-    return kernel(Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+    if b == 3:
+        return _block_numeric_3(Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+    if b == 2:
+        return _block_numeric_2(Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
+    return _block_numeric_any(b, Lp, tptr, tgt, amap, data, pad, pivot_rel, V, D)
 
 
 @nb.njit(inline="always")
@@ -288,10 +289,6 @@ def _block_solve_b(b, Lp, Li, V, D, slot, rhs, out):
             x[xo + j] = s
     for i in range(slot.shape[0]):
         out[i] = x[slot[i]]
-
-
-#: The unrolled numeric kernels by block size (the rest: ``_block_numeric_any``).
-_NUMERIC = {3: _block_numeric_3, 2: _block_numeric_2}
 
 
 class BlockAnalysis:
