@@ -132,8 +132,7 @@ def kernel_cache_state(markers=()) -> CacheState:
             continue
         folder = folder or index.parent
         if not index.exists():
-            name = getattr(getattr(disp, "py_func", None), "__name__", "")
-            missing += f"{getattr(mod, '__name__', '')}.{name}" in markers
+            missing += f"{mod.__name__}.{disp.py_func.__name__}" in markers
             continue
         if index.stat().st_mtime < Path(mod.__file__).stat().st_mtime:
             stale.append((index, mod.__file__))
@@ -444,10 +443,7 @@ def warm_up(stream=None, *, quiet: bool = False, planar_only: bool = False) -> f
             _compile_side_by_side(PLANAR_WORKER_PARTS, here=_compile_planar_solver)
         else:
             _compile_side_by_side(WORKER_PARTS, here=PARTS[HERE_PART])
-    if planar_only:
-        _tiny_solve(planar_only=True)
-    else:
-        _tiny_solve()
+    _tiny_solve(planar_only)
     spent = time.perf_counter() - t0
     if state.cold:
         after = kernel_cache_state(markers)

@@ -103,6 +103,15 @@ def test_no_worker_process_still_compiles_here(monkeypatch):
     assert ran == [1] and _FakeWorker.started[0].waited
 
 
+def _fake_dispatcher(name, index):
+    """What kernel_cache_state reads of a cached numba dispatcher: its function's name and
+    its index file."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(py_func=SimpleNamespace(__name__=name), _cache=SimpleNamespace(
+        _cache_file=SimpleNamespace(_index_path=str(index))))
+
+
 def test_a_stale_index_is_deleted_so_the_next_run_is_warm(tmp_path, monkeypatch):
     """An index older than its source (an upgrade) makes the cache cold; warming deletes it,
     so a kernel the warm-up never runs does not make every later run cold again (and the
@@ -118,18 +127,13 @@ def test_a_stale_index_is_deleted_so_the_next_run_is_warm(tmp_path, monkeypatch)
     for f in (used, unused):
         os.utime(f, (old, old))
     source.write_text("# newer than both indexes")
-    mod = SimpleNamespace(__file__=str(source))
-
-    def disp(index):
-        return SimpleNamespace(_cache=SimpleNamespace(
-            _cache_file=SimpleNamespace(_index_path=str(index))))
-
-    monkeypatch.setattr(warmup, "_dispatchers", lambda: iter([(mod, disp(used)),
-                                                              (mod, disp(unused))]))
+    mod = SimpleNamespace(__name__="rodmag.fake", __file__=str(source))
+    monkeypatch.setattr(warmup, "_dispatchers", lambda: iter([
+        (mod, _fake_dispatcher("used", used)), (mod, _fake_dispatcher("unused", unused))]))
     state = warmup.kernel_cache_state()
     assert state.cold and state.stale == 2 and set(state.stale_files) == {used, unused}
     monkeypatch.setattr(warmup, "_idle_cores", lambda: 0.0)
-    monkeypatch.setattr(warmup, "_tiny_solve", lambda: used.write_text("recompiled"))
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda *a: used.write_text("recompiled"))
     stream = io.StringIO()
     warmup.warm_up(stream)
     assert not unused.exists() and used.exists()
@@ -155,7 +159,7 @@ def test_notice_comes_before_compiling(monkeypatch):
     monkeypatch.setattr(warmup, "_compile_side_by_side",
                         lambda *a, **k: seen.append(("workers", stream.getvalue())) or True)
     monkeypatch.setattr(warmup, "_tiny_solve",
-                        lambda: seen.append(("here", stream.getvalue())))
+                        lambda *a: seen.append(("here", stream.getvalue())))
     warmup.warm_up(stream)
     notice = "compiling kernels (first run only) ...\n"
     assert seen == [("workers", notice), ("here", notice)]
@@ -174,7 +178,7 @@ def test_one_idle_core_compiles_in_this_process(monkeypatch, cores, idle):
     monkeypatch.setattr(warmup, "_cpu_times", lambda: next(jiffies))
     monkeypatch.setattr(warmup, "_compile_side_by_side",
                         lambda *a, **k: seen.append("workers"))
-    monkeypatch.setattr(warmup, "_tiny_solve", lambda: seen.append("here"))
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda *a: seen.append("here"))
     warmup.warm_up(io.StringIO())
     assert seen == ["here"]
 
@@ -232,7 +236,7 @@ def test_unwritable_cache_is_said(monkeypatch):
     stream = io.StringIO()
     monkeypatch.setattr(warmup, "kernel_cache_state", lambda *a: COLD)
     monkeypatch.setattr(warmup, "_compile_side_by_side", lambda *a, **k: True)
-    monkeypatch.setattr(warmup, "_tiny_solve", lambda: None)
+    monkeypatch.setattr(warmup, "_tiny_solve", lambda *a: None)
     warmup.warm_up(stream)
     assert "every run compiles" in stream.getvalue()
 
@@ -364,14 +368,10 @@ def test_missing_marker_kernels_make_the_cache_cold(tmp_path, monkeypatch):
     have = tmp_path / "have.nbi"
     have.write_text("index")
     mod = SimpleNamespace(__name__="rodmag.fake", __file__=str(source))
-
-    def disp(name, index):
-        return SimpleNamespace(py_func=SimpleNamespace(__name__=name), _cache=SimpleNamespace(
-            _cache_file=SimpleNamespace(_index_path=str(index))))
-
     monkeypatch.setattr(warmup, "_dispatchers", lambda: iter([
-        (mod, disp("have", have)), (mod, disp("marker", tmp_path / "none.nbi")),
-        (mod, disp("other", tmp_path / "none2.nbi"))]))
+        (mod, _fake_dispatcher("have", have)),
+        (mod, _fake_dispatcher("marker", tmp_path / "none.nbi")),
+        (mod, _fake_dispatcher("other", tmp_path / "none2.nbi"))]))
     assert not warmup.kernel_cache_state().cold
     assert not warmup.kernel_cache_state(("rodmag.fake.other2",)).cold
     state = warmup.kernel_cache_state(("rodmag.fake.marker",))
