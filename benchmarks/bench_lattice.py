@@ -177,8 +177,9 @@ def main(argv=None) -> int:
     if len(rows) >= 3:
         tail = fitted_exponent([r["struts"] for r in rows[-2:]], [r["time"] for r in rows[-2:]])
         print(f"exponent between the two largest sizes: {tail:.2f} (fixed costs hide it in p)")
-    small, large = sorted(rows[-2:], key=lambda r: r["struts"]) if len(rows) >= 2 else (0, 0)
-    if args.rounds > 0 and small and small["struts"] < large["struts"]:
+    pair = sorted(rows[-2:], key=lambda r: r["struts"])
+    if args.rounds > 0 and len(pair) == 2 and pair[0]["struts"] < pair[1]["struts"]:
+        small, large = pair
         names = [f"{r['n']} x {r['n']}" for r in (small, large)]
         print(f"interleaved: {names[0]} and {names[1]} solved in turn, the order alternating")
         print(f"{'round':>5} {names[0] + ' (s)':>14} {names[1] + ' (s)':>16} {'p':>6}")
