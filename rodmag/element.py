@@ -78,9 +78,18 @@ from ._linalg import (
     _tten,
     _tvec,
 )
-from .so3 import _jl_coefficients, _jlinv_coefficients, _log_so3_t, _tmatrix_t
+from .so3 import (
+    _jl_coefficients,
+    _jlinv_beta_many,
+    _jlinv_coefficients,
+    _log_so3_t,
+    _tmatrix_t,
+    exp_so3_many,
+    log_so3_many,
+)
 
-__all__ = ["ElementArrays", "evaluate_elements", "evaluate_positions", "element_strains"]
+__all__ = ["ElementArrays", "evaluate_elements", "evaluate_positions", "element_strains",
+           "midpoint_triads", "reference_strains", "relative_motion_many"]
 
 # Elements per work unit of _assemble_elements (each unit allocates its scratch once).
 _CHUNK = 256
@@ -490,7 +499,7 @@ def _assemble_range(start, stop, conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc,
 def _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
                        lam, fe, ke, energy, strains, loc):
     """Evaluate every element: fe (n_el, 12), ke (n_el, m, m), energy (n_el, 2) and
-    strains (n_el, 6) = [Gamma, kappa] (as :func:`_element_strains`); ke holds the local
+    strains (n_el, 6) = [Gamma, kappa] (as :func:`element_strains`); ke holds the local
     DOFs loc (m,) int64 of the tangent only (all 12, or e.g. the in-plane ones).
 
     conn (n_el, 2) node ids; x (n_nodes, 3); R (n_nodes, 3, 3); field arrays have either one
@@ -519,16 +528,6 @@ def _relative_motion(e, conn, x, R, Da, Db):
     Ji = _tmatrix_t(psi, ci[0], ci[3])
     dx = (x[ib, 0] - x[ia, 0], x[ib, 1] - x[ia, 1], x[ib, 2] - x[ia, 2])
     return La, psi, Ji, _tmv(Ji, _tmtv(La, dx))
-
-
-@nb.njit(cache=True)
-def _element_strains(conn, x, R, Da, Db, L0, strains):
-    """Current strains per element: strains (n_el, 6) = [Gamma (3), kappa (3)] (E1, E2)."""
-    for e in range(conn.shape[0]):
-        _, psi, _, rho = _relative_motion(e, conn, x, R, Da, Db)
-        for i in range(3):
-            strains[e, i] = rho[i] / L0[e]
-            strains[e, 3 + i] = psi[i] / L0[e]
 
 
 @nb.njit(cache=True)
@@ -710,12 +709,83 @@ def evaluate_positions(elements: ElementArrays, x, R, B, lam: float, fp=None, kp
     return fp, kp
 
 
+def relative_motion_many(conn, x, R, Da, Db):
+    """Every element's end triad La (n_el, 3, 3), relative rotation psi = log(La^T Lb)
+    (n_el, 3) rad (E1) and relative translation rho = J_l(psi)^-1 La^T (x_b - x_a) (n_el, 3)
+    m (E2).
+
+    conn (n_el, 2) int end nodes, x (n_nodes, 3) m, R (n_nodes, 3, 3) the node rotations
+    (None: the identity, the reference state, so La = Da), Da, Db (n_el, 3, 3) the reference
+    end triads. The vectorised ``_relative_motion`` of the element kernel, with its
+    floating-point operations in its order (``so3.log_so3_many``, ``so3._jlinv_beta_many``),
+    so its strains are the kernel's bit for bit (``tests/rodmag/test_element_reference.py``);
+    in numpy, for what is evaluated once per network or result (reference strains, exported
+    strains, midpoint triads), without compiling the 3D kernel's helpers, which a planar
+    model never runs.
+    """
+    conn = np.asarray(conn)
+    Da = np.asarray(Da, dtype=float)
+    Db = np.asarray(Db, dtype=float)
+    if R is None:
+        La, Lb = Da, Db
+    else:
+        R = np.asarray(R, dtype=float)
+        La = _mm_many(R[conn[:, 0]], Da)
+        Lb = _mm_many(R[conn[:, 1]], Db)
+    # M = La^T Lb, M_ij = sum_k La_ki Lb_kj in the order k = 0, 1, 2 (``_tmtm``)
+    M = (La[:, 0, :, None] * Lb[:, 0, None, :] + La[:, 1, :, None] * Lb[:, 1, None, :]
+         + La[:, 2, :, None] * Lb[:, 2, None, :])
+    psi = log_so3_many(M)
+    p0, p1, p2 = psi[:, 0], psi[:, 1], psi[:, 2]
+    ss = p0 * p0 + p1 * p1 + p2 * p2
+    beta = _jlinv_beta_many(ss)
+    alpha = -0.5
+    x = np.asarray(x, dtype=float)
+    dx = x[conn[:, 1]] - x[conn[:, 0]]
+    # y = La^T dx (``_tmtv``), rho = Ji y with Ji = I + alpha skew(psi) + beta skew(psi)^2
+    # (``_tmatrix_t``, ``_tmv``)
+    y = [La[:, 0, i] * dx[:, 0] + La[:, 1, i] * dx[:, 1] + La[:, 2, i] * dx[:, 2]
+         for i in range(3)]
+    d = 1.0 - beta * ss
+    J = ((beta * p0 * p0 + d, beta * p0 * p1 - alpha * p2, beta * p0 * p2 + alpha * p1),
+         (beta * p1 * p0 + alpha * p2, beta * p1 * p1 + d, beta * p1 * p2 - alpha * p0),
+         (beta * p2 * p0 - alpha * p1, beta * p2 * p1 + alpha * p0, beta * p2 * p2 + d))
+    rho = np.empty((conn.shape[0], 3))
+    for i in range(3):
+        rho[:, i] = J[i][0] * y[0] + J[i][1] * y[1] + J[i][2] * y[2]
+    return La, psi, rho
+
+
+def _mm_many(A, B):
+    """A @ B for (n, 3, 3) stacks, each sum in the order k = 0, 1, 2 (``_tmm``)."""
+    return (A[:, :, 0, None] * B[:, None, 0, :] + A[:, :, 1, None] * B[:, None, 1, :]
+            + A[:, :, 2, None] * B[:, None, 2, :])
+
+
+def reference_strains(conn, X, Da, Db) -> np.ndarray:
+    """(n_el, 6) = [rho (3), m; psi (3), rad] at the reference state (node positions X
+    (n_nodes, 3) m, every rotation the identity): E1, E2 with unit lengths
+    (:func:`relative_motion_many`)."""
+    _, psi, rho = relative_motion_many(conn, X, None, Da, Db)
+    return np.concatenate([rho, psi], axis=1)
+
+
 def element_strains(elements: ElementArrays, x, R) -> np.ndarray:
     """Current strains (n_el, 6) = [Gamma (3), dimensionless; kappa (3), 1/m] (E1, E2).
 
-    x (n_nodes, 3) m and R (n_nodes, 3, 3) are the state.
+    x (n_nodes, 3) m and R (n_nodes, 3, 3) are the state (:func:`relative_motion_many`).
     """
-    out = np.empty((elements.connectivity.shape[0], 6))
-    _element_strains(elements.connectivity, x, R, elements.reference_triad_a,
-                     elements.reference_triad_b, elements.reference_length, out)
-    return out
+    _, psi, rho = relative_motion_many(elements.connectivity, x, R,
+                                       elements.reference_triad_a, elements.reference_triad_b)
+    L0 = elements.reference_length[:, None]
+    return np.concatenate([rho / L0, psi / L0], axis=1)
+
+
+def midpoint_triads(elements: ElementArrays, R) -> np.ndarray:
+    """(n_el, 3, 3) float: the midpoint triads La exp(psi / 2) (columns d1, d2, d3) at the
+    node rotations R (n_nodes, 3, 3)."""
+    R = np.asarray(R, dtype=float)
+    La, psi, _ = relative_motion_many(elements.connectivity, np.zeros((R.shape[0], 3)), R,
+                                      elements.reference_triad_a, elements.reference_triad_b)
+    return _mm_many(La, exp_so3_many(0.5 * psi))
+

@@ -38,7 +38,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .so3 import _exp_so3, _log_so3
+from .so3 import log_so3_many
 
 __all__ = ["write_vtu", "state_mesh", "write_pvd", "write_history", "write_path",
            "STRAIN_NAMES", "FORCE_NAMES"]
@@ -49,21 +49,6 @@ STRAIN_NAMES = ("axial_strain", "shear_strain_2", "shear_strain_3", "twist", "cu
 #: Cell-data names of the six stress resultants (material frame).
 FORCE_NAMES = ("axial_force", "shear_force_2", "shear_force_3", "torque", "bending_moment_2",
                "bending_moment_3")
-
-
-def _midpoint_triads(elements, R: np.ndarray) -> np.ndarray:
-    """(n_elements, 3, 3): La exp(psi / 2), La = R_a D_a (columns d1, d2, d3)."""
-    conn = elements.connectivity
-    out = np.empty((conn.shape[0], 3, 3))
-    psi = np.empty(3)
-    half = np.empty((3, 3))
-    for e in range(conn.shape[0]):
-        La = R[conn[e, 0]] @ elements.reference_triad_a[e]
-        Lb = R[conn[e, 1]] @ elements.reference_triad_b[e]
-        _log_so3(La.T @ Lb, psi)
-        _exp_so3(0.5 * psi, half)
-        out[e] = La @ half
-    return out
 
 
 def _rib_kinds(rib_kinds, n_rods: int, rod_index: np.ndarray):
@@ -91,7 +76,7 @@ def state_mesh(system, x, R, *, load_factor: float = 0.0, rib_kinds=None,
     """
     import meshio  # lazy: a heavy third-party package; import rodmag loads only numpy/scipy/numba
 
-    from .element import element_strains
+    from .element import element_strains, midpoint_triads
 
     if points not in ("reference", "deformed"):
         raise ValueError(f"points must be 'reference' or 'deformed', got {points!r}")
@@ -102,17 +87,15 @@ def state_mesh(system, x, R, *, load_factor: float = 0.0, rib_kinds=None,
     if x.shape != X0.shape or R.shape != (X0.shape[0], 3, 3):
         raise ValueError(f"state of shape {x.shape}, {R.shape} does not match the network "
                          f"of {X0.shape[0]} nodes")
-    rot = np.empty_like(x)
-    for i in range(x.shape[0]):
-        _log_so3(R[i], rot[i])
+    rot = log_so3_many(R)
     s = element_strains(el, x, R)
     L0 = el.reference_length[:, None]
     ds = np.column_stack([s[:, :3] - el.reference_relative_translation / L0,
                           s[:, 3:] - el.reference_relative_rotation / L0])
     n_mat = el.stretch_shear_stiffness * ds[:, :3]
     m_mat = el.bend_twist_stiffness * ds[:, 3:]
-    T = _midpoint_triads(el, R)
-    T0 = _midpoint_triads(el, np.broadcast_to(np.eye(3), R.shape))
+    T = midpoint_triads(el, R)
+    T0 = midpoint_triads(el, np.broadcast_to(np.eye(3), R.shape))
     area = np.array([r.section.area for r in net.rods])[el.rod_index]
     M_mat = el.carried_magnetic_moment.copy()
     M_mat[:, 0] += el.axial_magnetic_moment

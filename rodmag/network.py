@@ -28,7 +28,7 @@ import numpy as np
 
 from ._memory import BYTES_PER_ELEMENT, check_memory
 from .drawing import draw_network, uniform_field_vector
-from .element import ElementArrays, _element_strains
+from .element import ElementArrays, reference_strains
 from .sections import Material, Section, stiffness_from
 from .so3 import exp_so3_many
 
@@ -771,9 +771,7 @@ class Network:
         Da = self._Da.array
         Db = self._Db.array
         # reference strains (E1-E2 at the reference state, with unit lengths): rho0, psi0
-        ref = np.empty((n_el, 6))
-        _element_strains(conn, X, np.broadcast_to(np.eye(3), (X.shape[0], 3, 3)).copy(),
-                         Da, Db, np.ones(n_el), ref)
+        ref = reference_strains(conn, X, Da, Db)
         rho0 = np.ascontiguousarray(ref[:, :3])
         psi0 = np.ascontiguousarray(ref[:, 3:])
         L0 = np.sqrt(np.einsum("ei,ei->e", rho0, rho0))

@@ -15,13 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .drawing import draw_network, uniform_field_vector
-from .element import element_strains
+from .element import element_strains, midpoint_triads
 from .export import state_mesh as _state_mesh
 from .export import write_history as _write_history
 from .export import write_vtu as _write_vtu
 from .linsolve import tangent_inertia
 from .network import Network
-from .so3 import _exp_so3, _log_so3
+from .so3 import log_so3_many
 from .system import State, System
 
 __all__ = ["SolveResult", "StepRecord"]
@@ -136,9 +136,7 @@ class SolveResult:
 
     def rotation_vector(self, node: int) -> np.ndarray:
         """(3,) rad, log of the node rotation."""
-        out = np.empty(3)
-        _log_so3(self.state.R[self._node(node)], out)
-        return out
+        return log_so3_many(self.state.R[self._node(node)])[0]
 
     # ---------------------------------------------------------------- elements
     def element_strains(self) -> np.ndarray:
@@ -151,18 +149,7 @@ class SolveResult:
 
     def midpoint_triads(self) -> np.ndarray:
         """(n_elements, 3, 3) float: current midpoint triads La exp(psi / 2) (columns d1-d3)."""
-        el = self.system.elements
-        conn = el.connectivity
-        out = np.empty((conn.shape[0], 3, 3))
-        psi = np.empty(3)
-        half = np.empty((3, 3))
-        for e in range(conn.shape[0]):
-            La = self.state.R[conn[e, 0]] @ el.reference_triad_a[e]
-            Lb = self.state.R[conn[e, 1]] @ el.reference_triad_b[e]
-            _log_so3(La.T @ Lb, psi)
-            _exp_so3(0.5 * psi, half)
-            out[e] = La @ half
-        return out
+        return midpoint_triads(self.system.elements, self.state.R)
 
     def internal_forces(self) -> dict:
         """Stress resultants per element (elastic part).

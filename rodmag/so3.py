@@ -30,14 +30,13 @@ import math
 import numba as nb
 import numpy as np
 
-from ._linalg import _tmat
-
 __all__ = [
     "skew",
     "vee",
     "exp_so3",
     "exp_so3_many",
     "log_so3",
+    "log_so3_many",
     "left_jacobian",
     "left_jacobian_inv",
     "right_jacobian",
@@ -225,12 +224,6 @@ def _log_so3_t(R):
     return (f * n0, f * n1, f * n2)
 
 
-@nb.njit(cache=True)
-def _log_so3(R, out):
-    """out = vee(log(R)), the rotation vector with |out| in [0, pi]; robust near 0 and pi."""
-    out[0], out[1], out[2] = _log_so3_t(_tmat(R))
-
-
 def _as_vector3(v, name="vector"):
     arr = np.asarray(v, dtype=float)
     if arr.shape != (3,):
@@ -298,11 +291,59 @@ def exp_so3_many(psi) -> np.ndarray:
     return out
 
 
+def log_so3_many(R) -> np.ndarray:
+    """Rotation vectors (n, 3) rad, |psi| in [0, pi], of rotations R (n, 3, 3) (vectorised
+    :func:`_log_so3_t`: the same branches and floating-point operations, element by element;
+    the rare rotations near pi, ``tr R < -0.8``, one at a time by the same steps)."""
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    c = np.clip(0.5 * ((R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]) - 1.0), -1.0, 1.0)
+    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0],
+                        R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    sn = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+    t = np.arctan2(sn, c)
+    small = t < 1e-4
+    f = np.where(small, 1.0 + t * t / 6.0, t / np.where(small, 1.0, sn))
+    out = f[:, None] * v
+    for i in np.flatnonzero(~(c > -0.9)):  # near pi: the axis from the symmetric part
+        Ri = R[i]
+        k = 0
+        if Ri[1, 1] > Ri[k, k]:
+            k = 1
+        if Ri[2, 2] > Ri[k, k]:
+            k = 2
+        d = 1.0 - c[i]
+        nk = math.sqrt(max((Ri[k, k] - c[i]) / d, 0.0))
+        n = [nk if j == k else 0.5 * (Ri[j, k] + Ri[k, j]) / (d * nk) for j in range(3)]
+        if n[0] * v[i, 0] + n[1] * v[i, 1] + n[2] * v[i, 2] < 0.0:
+            n = [-n[0], -n[1], -n[2]]
+        fi = t[i] / math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        out[i] = (fi * n[0], fi * n[1], fi * n[2])
+    return out
+
+
+def _jlinv_beta_many(s) -> np.ndarray:
+    """beta (n,) of J_l^-1 = I - skew(psi) / 2 + beta skew(psi)^2 at s = |psi|^2 (n,) rad^2
+    (vectorised value of :func:`_jlinv_coefficients`: its series and closed form, with the
+    same operations)."""
+    s = np.asarray(s, dtype=float)
+    out = np.empty_like(s)
+    for coef, pick in ((_IB_SHORT, s < _SHORT_S),
+                       (_IB_SERIES, (s >= _SHORT_S) & (np.sqrt(s) < _SERIES_ANGLE))):
+        x = s[pick]
+        f = np.zeros_like(x)
+        for k in range(coef.shape[0] - 1, -1, -1):  # Horner, as _series3
+            f = f * x + coef[k]
+        out[pick] = f
+    far = ~((s < _SHORT_S) | (np.sqrt(s) < _SERIES_ANGLE))
+    x = s[far]
+    h = 0.5 * np.sqrt(x)
+    out[far] = (1.0 - h * (np.cos(h) / np.sin(h))) / x
+    return out
+
+
 def log_so3(R) -> np.ndarray:
     """Rotation vector (3,) in rad, |psi| <= pi, with exp_so3(psi) == R."""
-    out = np.empty(3)
-    _log_so3(_as_rotation(R), out)
-    return out
+    return log_so3_many(_as_rotation(R))[0]
 
 
 def _jacobian(psi, coefficients, sign):

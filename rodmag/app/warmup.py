@@ -13,21 +13,22 @@ cache with a second core idle (``_SIDE_BY_SIDE_IDLE`` cores beyond the load aver
 :func:`warm_up` therefore compiles the 3D kernels in a worker process
 (``python -m rodmag.app.warmup elements``, :data:`WORKER_PARTS`) while this process
 compiles everything a planar solve needs (:data:`HERE_PART`); the worker writes its kernels
-into the shared numba cache and the tiny solves then load them. The two parts share the
-element strains, ``System.apply``'s kernel, the rigid-body check's and the generic block
-solve (the planar position relaxation's): the worker compiles them first, while this
-process compiles the factorisation, and this process then loads them. A worker that fails
+into the shared numba cache and the tiny solves then load them. The two parts share
+``System.apply``'s kernel, the rigid-body check's and the generic block solve (the planar
+position relaxation's): the worker compiles them first, while this process compiles the
+factorisation, and this process then loads them. A worker that fails
 or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what is missing itself,
 as it does on a busy machine or with one core.
 
 ``rodmag demo`` solves planar models only (S4 and a cantilever bending in its plane), and
-warms up with ``planar_only``: the worker then compiles the planar System's kernels
-(:data:`PLANAR_WORKER_PARTS`) while this process compiles the factorisation's, about three
-quarters of the full warm-up's time. The 3D kernels are then compiled at the first full
-warm-up (``rodmag cantilever``, ``solve``, or ``warm_up()``), which finds them missing
-(:data:`MARKERS`) and says so. (``sweep`` compiles in each worker's own warm-up;
-``design`` and ``validate`` compile at their first 3D solves, and a SolveResult's
-``compile_time`` holds that time.)
+warms up with ``planar_only``: the worker then compiles the planar System's kernels and
+the position relaxation's blocks of 2 (:data:`PLANAR_WORKER_PARTS`) while this process
+compiles the state update, the rigid-body check and the factorisation for blocks of 3
+(without the backward-error check, which only a solve with a negative pivot runs). The 3D
+kernels are then compiled at the first full warm-up (``rodmag cantilever``, ``solve``, or
+``warm_up()``), which finds them missing (:data:`MARKERS`) and says so. (``sweep``
+compiles in each worker's own warm-up; ``design`` and ``validate`` compile at their first
+3D solves, and a SolveResult's ``compile_time`` holds that time.)
 
 How "cold" is decided (simple and checkable): every cached numba dispatcher of the engine
 modules has an index file in numba's cache folder (``<module>.<function>-<line>.py311.nbi``,
@@ -180,21 +181,20 @@ def _tiny_solve(planar_only: bool = False) -> None:
 
 
 def _compile_elements() -> None:
-    """The 3D kernels (the element strains, the element kernel and the positions-only one, the
-    node-blocked generic solve, the rotation logarithm of results and exports), called as a
-    System and its solves call them (the same argument types) but without building one: the
-    System's own kernels are the planar part's, so this part repeats none of them. The
-    strains, ``System.apply``'s kernel, the rigid-body check's and the generic block solve (a
-    planar solve's position relaxation uses it) come first: the planar part
+    """The 3D kernels (the element kernel and the positions-only one, the node-blocked
+    generic solve), called as a System and its solves call them (the same argument types)
+    but without building one: the System's own kernels are the planar part's, so this part
+    repeats none of them. ``System.apply``'s kernel, the rigid-body check's and the generic
+    block solve (a planar solve's position relaxation uses it) come first: the planar part
     (:func:`_compile_planar`) needs them once its factorisation kernels are compiled, and
-    then loads them from the cache."""
+    then loads them from the cache. (The strains, midpoint triads and rotation vectors of
+    networks, results and exports are numpy: ``rodmag.element.relative_motion_many``.)"""
     import numpy as np
 
     from rodmag.element import evaluate_elements, evaluate_positions
-    from rodmag.so3 import _log_so3
 
     network, field = _tiny_cantilever(False)
-    el = network._shared_element_arrays("continuum")  # compiles the element strains
+    el = network._shared_element_arrays("continuum")
     n_el = el.connectivity.shape[0]
     x = network.reference_positions.copy()  # System.initial_state
     R = np.broadcast_to(np.eye(3), (x.shape[0], 3, 3)).copy()
@@ -206,7 +206,6 @@ def _compile_elements() -> None:
                       np.empty((n_el, 12, 12)), np.empty((n_el, 2)), parallel=False,
                       strains=np.empty((n_el, 6)), ke_dofs=np.arange(12))
     evaluate_positions(el, x, R, B[0], 1.0)
-    _log_so3(np.eye(3), np.empty(3))  # the results' and the VTU export's rotation vectors
 
 
 def _compile_state_and_checks(x, conn) -> None:
@@ -230,35 +229,45 @@ def _compile_state_and_checks(x, conn) -> None:
 def _compile_planar_solver() -> None:
     """The other part of a planar-only warm-up (beside :func:`_compile_planar_system`): the
     state update and the rigid-body check first (the System needs them early), then the
-    factorisation's kernels, the position relaxation's blocks of 2 included."""
+    factorisation's kernels for blocks of 3 on an SPD matrix (the planar tangent's; the
+    blocks of 2 of the position relaxation are the other part's, and the backward-error
+    check, which only solves with a negative pivot run, compiles at its first use)."""
     import numpy as np
 
     _compile_state_and_checks(np.array([[0.0, 0, 0], [0.005, 0, 0], [0.01, 0, 0]]),
                               np.array([[0, 1], [1, 2]], dtype=np.int64))
-    _compile_factorisation(positions=True)
+    _compile_factorisation(indefinite=False)
 
 
-def _compile_generic_block_solve(b: int = 2) -> None:
+def _compile_generic_block_solve(b: int = 2, numeric: bool = False) -> None:
     """The node-blocked solve for block sizes without an unrolled one (b = 2: the planar
     position relaxation's), on one dense SPD diagonal block factor with the argument types
-    of a ``BlockAnalysis``, without the analysis's own kernels (the planar part's)."""
+    of a ``BlockAnalysis``, without the analysis's own kernels (the planar part's);
+    ``numeric``: first that block's factorisation by the kernel for blocks of 2
+    (``_block_numeric_2``, b must be 2)."""
     import numpy as np
 
-    from rodmag._blockldl import _block_solve_any
+    from rodmag._blockldl import _block_numeric_2, _block_solve_any
 
+    Lp = np.zeros(2, np.int64)  # one group, no block below the diagonal
+    Li = np.empty(0, np.int32)
     V = np.tril(np.full((b, b), 0.25), -1).ravel()  # a unit lower factor
-    _block_solve_any(b, np.zeros(2, np.int64), np.empty(0, np.int32), V, np.full(b, 4.0),
-                     np.arange(b, dtype=np.int64), np.ones(b), np.empty(b))
+    D = np.full(b, 4.0)
+    if numeric:
+        # K = [[4, 1], [1, 4]] as CSR data, every entry's place in the diagonal block
+        data = np.array([4.0, 1.0, 1.0, 4.0])
+        _block_numeric_2(Lp, np.zeros(2, np.int64), np.empty(0, np.int32),
+                         np.arange(4, dtype=np.int64), data, np.empty(0, np.int64), 1e-14,
+                         V, D)
+    _block_solve_any(b, Lp, Li, V, D, np.arange(b, dtype=np.int64), np.ones(b), np.empty(b))
 
 
-def _compile_factorisation(positions: bool = False) -> None:
+def _compile_factorisation(indefinite: bool = True) -> None:
     """The factorisation's kernels (analysis, the node-blocked LDL^T and solve for blocks of 3,
-    which 3D tangents use too, backward-error check) on a small SPD matrix with 3 rows a
-    node and the index types of a System's tangents (int32 CSR), and nothing else; then on
-    that matrix shifted to be indefinite, whose solve is checked (an SPD one's is not).
-    ``positions``: also a matrix with 2 rows a node (the planar position relaxation's
-    blocks of 2: their factorisation and the generic solve). Without it the full warm-up's
-    planar solve compiles the former, and its 3D part the latter."""
+    which 3D tangents use too) on a small SPD matrix with 3 rows a node and the index types
+    of a System's tangents (int32 CSR), and nothing else; with ``indefinite``, then on that
+    matrix shifted to be indefinite, whose solve is checked (the backward-error check's
+    kernels; an SPD one's is not checked)."""
     import numpy as np
     import scipy.sparse as sp
 
@@ -269,19 +278,16 @@ def _compile_factorisation(positions: bool = False) -> None:
     K.sort_indices()
     b = np.ones(K.shape[0])
     factorize(K).solve(b)
-    K.data -= 20.0 * (K.indices == np.repeat(np.arange(K.shape[0]), np.diff(K.indptr)))
-    factorize(K).solve(b)  # K - 20 I: indefinite (eigenvalues 7.1 to 33.7), its solve checked
-    if positions:  # 2 rows a node, as the planar position relaxation's tangent
-        K2 = sp.csr_matrix(np.kron(chain, np.ones((2, 2)) + 2.0 * np.eye(2)))
-        K2.sort_indices()
-        factorize(K2).solve(np.ones(K2.shape[0]))
+    if indefinite:  # K - 20 I (eigenvalues 7.1 to 33.7): its solve checked
+        K.data -= 20.0 * (K.indices == np.repeat(np.arange(K.shape[0]), np.diff(K.indptr)))
+        factorize(K).solve(b)
 
 
 def _compile_planar() -> None:
     """Everything a planar solve needs (assembly, factorisation, the relaxation, ...). The
     factorisation first: by its end the 3D part (:func:`_compile_elements`) has cached the
-    element strains, which every solve needs from its start (building a
-    network's element arrays), so they are loaded, not compiled twice."""
+    rigid-body check's kernels, which every System needs when built, so they are loaded, not
+    compiled twice."""
     import rodmag as rm
 
     _compile_factorisation()
@@ -290,13 +296,12 @@ def _compile_planar() -> None:
 
 def _compile_planar_system() -> None:
     """The planar System's own kernels, called as the solver calls them on the tiny planar
-    cantilever: its build (element strains, patterns, the rigid-body check), the planar
-    element and positions kernels with their assembly, the state update, the rotation
-    logarithm of results and exports; not the factorisation (:func:`_compile_factorisation`
-    with ``positions``, the other part of a planar-only warm-up)."""
+    cantilever: its build (patterns, the rigid-body check), the planar element and positions
+    kernels with their assembly, the state update, and the position relaxation's blocks of
+    2 (their factorisation and solve); not the analysis and the factorisation for blocks of
+    3 (:func:`_compile_planar_solver`, the other part of a planar-only warm-up)."""
     import numpy as np
 
-    from rodmag.so3 import _log_so3
     from rodmag.system import System
 
     S = System(*_tiny_cantilever(True))
@@ -305,7 +310,7 @@ def _compile_planar_system() -> None:
     S.position_terms(state, 1.0)
     state = S.apply(state, S.expand(np.full(S.n_free, 1e-6), 0.0))
     S._evaluate(state, 1.0)
-    _log_so3(np.eye(3), np.empty(3))
+    _compile_generic_block_solve(2, numeric=True)  # the position relaxation's blocks of 2
 
 
 #: Idle cores needed to compile side by side (:func:`_idle_cores`): the worker repeats some

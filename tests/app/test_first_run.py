@@ -423,17 +423,17 @@ def test_planar_only_warm_up_then_the_3d_part(tmp_path):
 
 
 def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatch):
-    """The 3D worker's rigid-body check kernels, generic block solve and rotation logarithm,
-    and the factorisation part's block kernels and backward-error check are compiled (the
-    latter needs an indefinite matrix: an SPD one's solves are not checked) with the
-    argument types a System, its solves and its results use: a 3D System built, its
-    tangent factorised by blocks of 3 and an indefinite one solved afterwards, and a
-    result's rotation read, add no signature."""
+    """The 3D worker's rigid-body check kernels and generic block solve, and the
+    factorisation part's block kernels and backward-error check are compiled (the latter
+    needs an indefinite matrix: an SPD one's solves are not checked) with the argument
+    types a System, its solves and its results use: a 3D System built, its tangent
+    factorised by blocks of 3 and an indefinite one solved afterwards, and a result's
+    rotation read, add no signature."""
     import numpy as np
     import scipy.sparse as sp
 
     import rodmag as rm
-    from rodmag import _blockldl, linsolve, so3, system
+    from rodmag import _blockldl, linsolve, system
 
     warmup._compile_elements()
     checks = []
@@ -444,7 +444,7 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     monkeypatch.undo()
     kernels = (system._components, system._affine_points, linsolve._residual,
                linsolve._max_row_abs_sum, _blockldl._block_numeric_3, _blockldl._block_solve_3,
-               _blockldl._block_solve_any, so3._log_so3)
+               _blockldl._block_solve_any)
     assert all(len(k.signatures) == 1 for k in kernels)
     rm.System(*warmup._tiny_cantilever(True))  # the planar part's System
     assert all(len(k.signatures) == 1 for k in kernels)
@@ -465,4 +465,37 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     assert f.negative_pivots > 0
     f.solve(np.ones(K.shape[0]))
     rm.solve(net, rm.UniformField([0.0, 0.0, 0.0])).rotation_vector(ids[1])
+    assert all(len(k.signatures) == 1 for k in kernels)
+
+
+def test_the_planar_worker_compiles_the_relaxations_blocks_of_2_as_a_planar_solve_calls_them(
+        monkeypatch):
+    """The planar-only worker's blocks of 2 (``_compile_generic_block_solve(2,
+    numeric=True)``: the factorisation and the generic solve, called without a
+    ``BlockAnalysis``) have the argument types of a planar solve's position relaxation,
+    whose factor is blocked with b = 2: the solve adds no signature; and the factor of
+    [[4, 1], [1, 4]] that call makes is its LDL^T (D = 4, 15/4)."""
+    import numpy as np
+
+    import rodmag as rm
+    from rodmag import _blockldl
+
+    warmup._compile_generic_block_solve(2, numeric=True)
+    kernels = (_blockldl._block_numeric_2, _blockldl._block_solve_any)
+    assert all(len(k.signatures) == 1 for k in kernels)
+    V, D = np.empty(4), np.empty(2)
+    bad = _blockldl._block_numeric_2(
+        np.zeros(2, np.int64), np.zeros(2, np.int64), np.empty(0, np.int32),
+        np.arange(4, dtype=np.int64), np.array([4.0, 1.0, 1.0, 4.0]), np.empty(0, np.int64),
+        1e-14, V, D)
+    assert bad == -1
+    np.testing.assert_allclose(D, [4.0, 3.75], rtol=1e-15)
+    np.testing.assert_allclose(V[2], 0.25, rtol=1e-15)  # L_21 = 1 / 4
+    sizes = []
+    original = _blockldl._block_numeric
+    monkeypatch.setattr(_blockldl, "_block_numeric",
+                        lambda b, *args: sizes.append(b) or original(b, *args))
+    res = rm.solve(*warmup._tiny_cantilever(True))
+    assert res.converged and res.system.planar
+    assert 2 in sizes  # the position relaxation factorised blocks of 2
     assert all(len(k.signatures) == 1 for k in kernels)

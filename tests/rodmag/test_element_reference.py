@@ -19,14 +19,24 @@ both magnetization models, uniform / linear / quadratic fields):
 4. the tangent is symmetric;
 
 plus ``_assemble_elements`` (chunked, parallel, broadcast or per-element field rows, and the
-strains it hands out) and ``_element_strains`` against the single-element results.
+strains it hands out) and ``relative_motion_many`` (the numpy strains of networks, results and
+exports) against the single-element results and, bit for bit, the kernel's ``_relative_motion``.
 """
 
+import numba as nb
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rodmag.element import _assemble_elements, _element_strains, _rod_element
+from rodmag.element import (
+    _assemble_elements,
+    _relative_motion,
+    _rod_element,
+    element_strains,
+    midpoint_triads,
+    reference_strains,
+    relative_motion_many,
+)
 
 _GAUSS_T, _GAUSS_W = np.polynomial.legendre.leggauss(20)
 _GAUSS_T = 0.5 * (_GAUSS_T + 1.0)
@@ -210,8 +220,8 @@ def test_assemble_matches_single_elements(per_element_field):
     lam = 0.7
     _assemble_elements(conn, x, R, Da, Db, L0, rho0, psi0, CN, CM, mc, axial_moment, B, dB, d2B,
                        lam, fe, ke, energy, kernel_strains, np.arange(12))
-    strains = np.zeros((n_el, 6))
-    _element_strains(conn, x, R, Da, Db, L0, strains)
+    _, psi_all, rho_all = relative_motion_many(conn, x, R, Da, Db)
+    strains = np.concatenate([rho_all, psi_all], axis=1) / L0[:, None]
     # a tangent restricted to some local DOFs is that part of the full one
     loc = np.array([0, 1, 5, 6, 7, 11])
     ke_part = np.zeros((n_el, loc.size, loc.size))
@@ -219,7 +229,7 @@ def test_assemble_matches_single_elements(per_element_field):
                        lam, np.zeros((n_el, 12)), ke_part, np.zeros((n_el, 2)),
                        np.zeros((n_el, 6)), loc)
     np.testing.assert_array_equal(ke_part, ke[:, loc][:, :, loc])
-    # the strains the element kernel hands out are those of _element_strains
+    # the strains the element kernel hands out are those of relative_motion_many
     np.testing.assert_allclose(kernel_strains, strains, rtol=1e-14,
                                atol=1e-14 * np.abs(strains).max())
     f, K = np.zeros(12), np.zeros((12, 12))
@@ -237,3 +247,87 @@ def test_assemble_matches_single_elements(per_element_field):
         gamma = np.linalg.solve(left_jacobian_quadrature(psi), La.T @ (x[ib] - x[ia])) / L0[e]
         np.testing.assert_allclose(strains[e], np.r_[gamma, psi / L0[e]], rtol=1e-10,
                                    atol=1e-12 * np.abs(strains[e]).max())
+
+
+@nb.njit(cache=True)
+def _kernel_relative_motion(conn, x, R, Da, Db, La, psi, rho):
+    """The element kernel's ``_relative_motion`` of every element, into arrays."""
+    for e in range(conn.shape[0]):
+        a, p, _, r = _relative_motion(e, conn, x, R, Da, Db)
+        for i in range(9):
+            La[e, i // 3, i % 3] = a[i]
+        for i in range(3):
+            psi[e, i] = p[i]
+            rho[e, i] = r[i]
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-7, 0.05, 0.45, 1.0, 1.6, 2.5, 2.8, 3.1, np.pi])
+def test_relative_motion_many_is_the_kernels_bit_for_bit(angle):
+    """La, psi and rho of the numpy ``relative_motion_many`` equal the element kernel's
+    ``_relative_motion`` exactly, at relative rotations of every branch of the logarithm
+    and of J_l^-1 (short and long series, closed form, near pi, at pi), at a deformed state
+    and at the reference (R = None: La = Da), and psi is scipy's rotation vector."""
+    rng = np.random.default_rng(int(angle * 1000) + 7)
+    n_el = 300
+    conn = rng.integers(0, 120, size=(n_el, 2))
+    conn[:, 1] = np.where(conn[:, 1] == conn[:, 0], (conn[:, 0] + 1) % 120, conn[:, 1])
+    x = rng.normal(size=(120, 3))
+    Da = Rotation.from_rotvec(rng.normal(size=(n_el, 3))).as_matrix()
+    axis = rng.normal(size=(n_el, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    rel = Rotation.from_rotvec(axis * angle).as_matrix()
+    for R in (None, Rotation.from_rotvec(0.3 * rng.normal(size=(120, 3))).as_matrix()):
+        if R is None:
+            Db = Da @ rel  # La^T Lb = rel exactly up to rounding
+            Rk = np.broadcast_to(np.eye(3), (120, 3, 3)).copy()
+        else:
+            Db = np.einsum("eji,ejk->eik", R[conn[:, 1]], R[conn[:, 0]] @ Da @ rel)
+            Rk = R
+        La, psi, rho = relative_motion_many(conn, x, R, Da, Db)
+        kLa, kpsi, krho = (np.empty((n_el, 3, 3)), np.empty((n_el, 3)), np.empty((n_el, 3)))
+        _kernel_relative_motion(conn, x, Rk, Da, Db, kLa, kpsi, krho)
+        np.testing.assert_array_equal(La, kLa)
+        np.testing.assert_array_equal(psi, kpsi)
+        np.testing.assert_array_equal(rho, krho)
+        Lb = Db if R is None else R[conn[:, 1]] @ Db
+        if angle < 3.1:  # away from pi, where the rotation vector's sign is a choice
+            np.testing.assert_allclose(
+                psi, Rotation.from_matrix(np.swapaxes(La, 1, 2) @ Lb).as_rotvec(), rtol=0,
+                atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(psi, axis=1), angle, rtol=0, atol=1e-9)
+    _, psi, rho = relative_motion_many(conn, x, None, Da, Da @ rel)
+    np.testing.assert_array_equal(reference_strains(conn, x, Da, Da @ rel), np.c_[rho, psi])
+
+
+def test_element_strains_and_midpoint_triads_of_a_rotated_straight_rod():
+    """A straight rod rotated rigidly keeps zero curvature and unit stretch (element_strains),
+    and its midpoint triads are the rotated reference triads (midpoint_triads); a uniformly
+    bent one (an arc, node triads rotated by s kappa) has curvature kappa and its midpoint
+    triads halfway."""
+    import rodmag as rm
+
+    L, n, kappa = 0.02, 8, 30.0
+    sec = rm.RectSection(width=1e-3, depth=1e-3)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    net = rm.Network()
+    ids = net.add_nodes([[0.0, 0.0, 0.0], [L, 0.0, 0.0]])
+    net.add_rods(ids[:1], ids[1:], section=sec, material=mat, elements=n)
+    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
+    S = rm.System(net)
+    X = S.X0
+    Q = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+    R = np.broadcast_to(Q, (X.shape[0], 3, 3)).copy()
+    strains = element_strains(S.elements, X @ Q.T, R)
+    np.testing.assert_allclose(strains, np.tile([1.0, 0, 0, 0, 0, 0], (n, 1)), atol=1e-12)
+    np.testing.assert_allclose(midpoint_triads(S.elements, R),
+                               Q @ S.elements.reference_triad_a, atol=1e-14)
+    s = X[:, 0]  # arc length; the arc of curvature kappa about e_z
+    arc = np.c_[np.sin(kappa * s) / kappa, (1.0 - np.cos(kappa * s)) / kappa, 0.0 * s]
+    Rz = Rotation.from_rotvec(np.c_[0.0 * s, 0.0 * s, kappa * s]).as_matrix()
+    strains = element_strains(S.elements, arc, Rz)
+    np.testing.assert_allclose(strains[:, 3:], np.tile([0, 0, kappa], (n, 1)), atol=1e-9)
+    np.testing.assert_allclose(strains[:, :3], np.tile([1.0, 0, 0], (n, 1)), atol=1e-12)
+    mid = 0.5 * (s[S.elements.connectivity[:, 0]] + s[S.elements.connectivity[:, 1]])
+    half = Rotation.from_rotvec(np.c_[0.0 * mid, 0.0 * mid, kappa * mid]).as_matrix()
+    np.testing.assert_allclose(midpoint_triads(S.elements, Rz),
+                               half @ S.elements.reference_triad_a, atol=1e-12)
