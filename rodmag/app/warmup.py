@@ -21,10 +21,12 @@ or exceeds :data:`PART_TIMEOUT` is stopped and this process compiles what is mis
 as it does on a busy machine or with one core.
 
 ``rodmag demo`` solves planar models only (S4 and a cantilever bending in its plane), and
-warms up with ``planar_only``: the worker then compiles the planar System's kernels and
-the position relaxation's blocks of 2 (:data:`PLANAR_WORKER_PARTS`) while this process
-compiles the state update, the rigid-body check and the factorisation for blocks of 3
-(without the backward-error check, which only a solve with a negative pivot runs). The 3D
+warms up with ``planar_only``: the worker then compiles the factorisation's kernels, for
+the tangent's blocks of 3 and the position relaxation's blocks of 2
+(:data:`PLANAR_WORKER_PARTS`; without the backward-error check, which only a solve with a
+negative pivot runs), while this process compiles the planar System's (its rigid-body
+check, patterns, element kernels and state update). Neither part loads a kernel of the
+other. The 3D
 kernels are then compiled at the first full warm-up (``rodmag cantilever``, ``solve``, or
 ``warm_up()``), which finds them missing (:data:`MARKERS`) and says so. (``sweep``
 compiles in each worker's own warm-up; ``design`` and ``validate`` compile at their first
@@ -226,17 +228,15 @@ def _compile_state_and_checks(x, conn) -> None:
     _apply_increment(x, R, np.zeros(6 * x.shape[0]), 1.0, np.empty_like(x), np.empty_like(R))
 
 
-def _compile_planar_solver() -> None:
-    """The other part of a planar-only warm-up (beside :func:`_compile_planar_system`): the
-    state update and the rigid-body check first (the System needs them early), then the
-    factorisation's kernels for blocks of 3 on an SPD matrix (the planar tangent's; the
-    blocks of 2 of the position relaxation are the other part's, and the backward-error
-    check, which only solves with a negative pivot run, compiles at its first use)."""
-    import numpy as np
-
-    _compile_state_and_checks(np.array([[0.0, 0, 0], [0.005, 0, 0], [0.01, 0, 0]]),
-                              np.array([[0, 1], [1, 2]], dtype=np.int64))
+def _compile_planar_factorisation() -> None:
+    """The worker's part of a planar-only warm-up (beside :func:`_compile_planar_system`):
+    the analysis and the factorisation for blocks of 3 on an SPD matrix (the planar
+    tangent's), then the position relaxation's blocks of 2 (their factorisation and the
+    generic solve); not the backward-error check, which only a solve with a negative pivot
+    runs (it compiles at its first use). Linear algebra on plain matrices: it loads nothing
+    the other part compiles."""
     _compile_factorisation(indefinite=False)
+    _compile_generic_block_solve(2, numeric=True)
 
 
 def _compile_generic_block_solve(b: int = 2, numeric: bool = False) -> None:
@@ -296,10 +296,9 @@ def _compile_planar() -> None:
 
 def _compile_planar_system() -> None:
     """The planar System's own kernels, called as the solver calls them on the tiny planar
-    cantilever: its build (patterns, the rigid-body check), the planar element and positions
-    kernels with their assembly, the state update, and the position relaxation's blocks of
-    2 (their factorisation and solve); not the analysis and the factorisation for blocks of
-    3 (:func:`_compile_planar_solver`, the other part of a planar-only warm-up)."""
+    cantilever: its build (the rigid-body check, patterns), the planar element and positions
+    kernels with their assembly, the state update; not the factorisation
+    (:func:`_compile_planar_factorisation`, the worker's part of a planar-only warm-up)."""
     import numpy as np
 
     from rodmag.system import System
@@ -310,7 +309,6 @@ def _compile_planar_system() -> None:
     S.position_terms(state, 1.0)
     state = S.apply(state, S.expand(np.full(S.n_free, 1e-6), 0.0))
     S._evaluate(state, 1.0)
-    _compile_generic_block_solve(2, numeric=True)  # the position relaxation's blocks of 2
 
 
 #: Idle cores needed to compile side by side (:func:`_idle_cores`): the worker repeats some
@@ -349,14 +347,14 @@ def _idle_cores(window: float = 0.25) -> float:
 #: The parts compiled side by side on a cold cache (``python -m rodmag.app.warmup PART``
 #: runs one in a worker process).
 PARTS = {"elements": _compile_elements, "planar": _compile_planar,
-         "planar-system": _compile_planar_system}
+         "planar-factorisation": _compile_planar_factorisation}
 #: The parts :func:`warm_up` compiles in worker processes, and the one it compiles itself
 #: meanwhile (no second interpreter to start and no kernels to load back for it).
 WORKER_PARTS = ("elements",)
 HERE_PART = "planar"
-#: A planar-only warm-up (``warm_up(planar_only=True)``): the worker compiles the planar
-#: System's kernels while this process compiles the factorisation's.
-PLANAR_WORKER_PARTS = ("planar-system",)
+#: A planar-only warm-up (``warm_up(planar_only=True)``): the worker compiles the
+#: factorisation's kernels while this process compiles the planar System's.
+PLANAR_WORKER_PARTS = ("planar-factorisation",)
 #: Kernels whose missing index makes the cache cold for a warm-up of each kind: the 3D ones
 #: are compiled only by a full warm-up (or a 3D solve), not by a planar-only one. Element
 #: kernels only: every solve runs them, whatever the linear-solver backend
@@ -430,7 +428,7 @@ def warm_up(stream=None, *, quiet: bool = False, planar_only: bool = False) -> f
     than :data:`NOTICE_SECONDS`. If the cache is still cold after compiling (its folder is
     not writable), the message says every run will compile. ``quiet`` prints nothing.
     ``planar_only`` loads or compiles only what planar solves need (``rodmag demo``): the
-    planar System's kernels in a worker while this process compiles the factorisation's;
+    factorisation's kernels in a worker while this process compiles the planar System's;
     the 3D kernels then compile at the first warm-up without it, which finds them missing
     (:data:`MARKERS`) and says so.
     """
@@ -445,7 +443,7 @@ def warm_up(stream=None, *, quiet: bool = False, planar_only: bool = False) -> f
     if state.cold and _idle_cores() >= _SIDE_BY_SIDE_IDLE:
         # what a failed worker missed, the tiny solves compile here
         if planar_only:
-            _compile_side_by_side(PLANAR_WORKER_PARTS, here=_compile_planar_solver)
+            _compile_side_by_side(PLANAR_WORKER_PARTS, here=_compile_planar_system)
         else:
             _compile_side_by_side(WORKER_PARTS, here=PARTS[HERE_PART])
     _tiny_solve(planar_only)

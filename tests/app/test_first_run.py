@@ -408,9 +408,12 @@ def test_planar_only_warm_up_then_the_3d_part(tmp_path):
 
     compiled = ast.literal_eval(first.stdout.strip().splitlines()[-1])
     assert compiled[compiled.index("|") + 1:] == []
-    assert "_block_numeric_3" in compiled and "_assemble_range" not in compiled
+    # this process compiles the planar System's kernels (the worker, the factorisation's)
+    assert "_planar_range" in compiled and "_assemble_range" not in compiled
     indexes = [p.name for p in tmp_path.rglob("*.nbi")]
     assert any("_planar_range" in i for i in indexes)
+    assert any("_block_numeric_3" in i for i in indexes)
+    assert any("_block_numeric_2" in i for i in indexes)
     assert not any("_assemble_range" in i for i in indexes)
     full = "from rodmag.app.warmup import warm_up; warm_up()"
     second = subprocess.run([sys.executable, "-c", full], env=env, capture_output=True,
