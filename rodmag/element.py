@@ -82,10 +82,10 @@ from .so3 import (
     _jl_coefficients,
     _jlinv_beta_many,
     _jlinv_coefficients,
+    _log_so3_components,
     _log_so3_t,
     _tmatrix_t,
     exp_so3_many,
-    log_so3_many,
 )
 
 __all__ = ["ElementArrays", "evaluate_elements", "evaluate_positions", "element_strains",
@@ -724,28 +724,29 @@ def relative_motion_many(conn, x, R, Da, Db):
     model never runs.
     """
     conn = np.asarray(conn)
-    Da = np.asarray(Da, dtype=float)
-    Db = np.asarray(Db, dtype=float)
+    ia, ib = conn[:, 0], conn[:, 1]
+    # every 3 x 3 as its entries, (n_el,) arrays: numpy then runs one loop over the elements
+    # per operation, not loops over 3 entries
+    da = _entries(Da)
+    db = _entries(Db)
     if R is None:
-        La, Lb = Da, Db
+        la, lb = da, db
     else:
         R = np.asarray(R, dtype=float)
-        La = _mm_many(R[conn[:, 0]], Da)
-        Lb = _mm_many(R[conn[:, 1]], Db)
+        la = _mm_entries(_entries(R[ia]), da)  # R_a D_a (``_tmm``)
+        lb = _mm_entries(_entries(R[ib]), db)
     # M = La^T Lb, M_ij = sum_k La_ki Lb_kj in the order k = 0, 1, 2 (``_tmtm``)
-    M = (La[:, 0, :, None] * Lb[:, 0, None, :] + La[:, 1, :, None] * Lb[:, 1, None, :]
-         + La[:, 2, :, None] * Lb[:, 2, None, :])
-    psi = log_so3_many(M)
-    p0, p1, p2 = psi[:, 0], psi[:, 1], psi[:, 2]
+    M = [[la[0][i] * lb[0][j] + la[1][i] * lb[1][j] + la[2][i] * lb[2][j] for j in range(3)]
+         for i in range(3)]
+    p0, p1, p2 = _log_so3_components(M)
     ss = p0 * p0 + p1 * p1 + p2 * p2
     beta = _jlinv_beta_many(ss)
     alpha = -0.5
     x = np.asarray(x, dtype=float)
-    dx = x[conn[:, 1]] - x[conn[:, 0]]
+    dx = np.ascontiguousarray((x[ib] - x[ia]).T)
     # y = La^T dx (``_tmtv``), rho = Ji y with Ji = I + alpha skew(psi) + beta skew(psi)^2
     # (``_tmatrix_t``, ``_tmv``)
-    y = [La[:, 0, i] * dx[:, 0] + La[:, 1, i] * dx[:, 1] + La[:, 2, i] * dx[:, 2]
-         for i in range(3)]
+    y = [la[0][i] * dx[0] + la[1][i] * dx[1] + la[2][i] * dx[2] for i in range(3)]
     d = 1.0 - beta * ss
     J = ((beta * p0 * p0 + d, beta * p0 * p1 - alpha * p2, beta * p0 * p2 + alpha * p1),
          (beta * p1 * p0 + alpha * p2, beta * p1 * p1 + d, beta * p1 * p2 - alpha * p0),
@@ -753,13 +754,23 @@ def relative_motion_many(conn, x, R, Da, Db):
     rho = np.empty((conn.shape[0], 3))
     for i in range(3):
         rho[:, i] = J[i][0] * y[0] + J[i][1] * y[1] + J[i][2] * y[2]
-    return La, psi, rho
+    La = np.empty((conn.shape[0], 3, 3))
+    for i in range(3):
+        for j in range(3):
+            La[:, i, j] = la[i][j]
+    return La, np.stack([p0, p1, p2], axis=1), rho
 
 
-def _mm_many(A, B):
-    """A @ B for (n, 3, 3) stacks, each sum in the order k = 0, 1, 2 (``_tmm``)."""
-    return (A[:, :, 0, None] * B[:, None, 0, :] + A[:, :, 1, None] * B[:, None, 1, :]
-            + A[:, :, 2, None] * B[:, None, 2, :])
+def _entries(A):
+    """(3, 3, n) contiguous: the entries A[:, i, j] of an (n, 3, 3) stack as rows."""
+    return np.ascontiguousarray(np.asarray(A, dtype=float).transpose(1, 2, 0))
+
+
+def _mm_entries(a, b):
+    """The entries [i][j] ((n,) arrays) of A @ B for n pairs of 3 x 3 matrices given by their
+    entries a[i][j], b[i][j] ((n,) each), each sum in the order k = 0, 1, 2 (``_tmm``)."""
+    return [[a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j] for j in range(3)]
+            for i in range(3)]
 
 
 def reference_strains(conn, X, Da, Db) -> np.ndarray:
@@ -787,5 +798,6 @@ def midpoint_triads(elements: ElementArrays, R) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     La, psi, _ = relative_motion_many(elements.connectivity, np.zeros((R.shape[0], 3)), R,
                                       elements.reference_triad_a, elements.reference_triad_b)
-    return _mm_many(La, exp_so3_many(0.5 * psi))
+    T = _mm_entries(_entries(La), _entries(exp_so3_many(0.5 * psi)))
+    return np.stack([np.stack(row, axis=-1) for row in T], axis=1)
 

@@ -143,9 +143,15 @@ class SolveResult:
         """(n_elements, 6): [Gamma_1, Gamma_2, Gamma_3, kappa_1, kappa_2, kappa_3].
 
         Gamma (material components, dimensionless; Gamma = (1, 0, 0) unstretched) and
-        kappa (1/m), Eqs. E1-E2 of ``rodmag.element``.
+        kappa (1/m), Eqs. E1-E2 of ``rodmag.element``. The element kernel's, when this
+        result's state is the last one its System evaluated (a converged solve's, read
+        without another pass over the elements; the planar kernel's equal the 3D ones to
+        rounding), otherwise ``rodmag.element.element_strains``'.
         """
-        return element_strains(self.system.elements, self.state.x, self.state.R)
+        S = self.system
+        if getattr(S, "_strains_of", None) is self.state:
+            return S._strains.copy()
+        return element_strains(S.elements, self.state.x, self.state.R)
 
     def midpoint_triads(self) -> np.ndarray:
         """(n_elements, 3, 3) float: current midpoint triads La exp(psi / 2) (columns d1-d3)."""

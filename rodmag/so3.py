@@ -296,28 +296,37 @@ def log_so3_many(R) -> np.ndarray:
     :func:`_log_so3_t`: the same branches and floating-point operations, element by element;
     the rare rotations near pi, ``tr R < -0.8``, one at a time by the same steps)."""
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    c = np.clip(0.5 * ((R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]) - 1.0), -1.0, 1.0)
-    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0],
-                        R[:, 1, 0] - R[:, 0, 1]], axis=1)
-    sn = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+    return np.stack(_log_so3_components(R.transpose(1, 2, 0)), axis=1)
+
+
+def _log_so3_components(m):
+    """:func:`log_so3_many` on the entries m[i][j] ((n,) float each; an (3, 3, n) array or
+    nested sequences of rows) of n rotations: the rotation vector's components (3 (n,)
+    arrays). Each operation runs on n-vectors (an (n, 3, 3) layout would run numpy's inner
+    loops over 3 entries)."""
+    c = np.clip(0.5 * ((m[0][0] + m[1][1] + m[2][2]) - 1.0), -1.0, 1.0)
+    v = (0.5 * (m[2][1] - m[1][2]), 0.5 * (m[0][2] - m[2][0]), 0.5 * (m[1][0] - m[0][1]))
+    sn = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     t = np.arctan2(sn, c)
     small = t < 1e-4
     f = np.where(small, 1.0 + t * t / 6.0, t / np.where(small, 1.0, sn))
-    out = f[:, None] * v
+    out = [f * v[0], f * v[1], f * v[2]]
     for i in np.flatnonzero(~(c > -0.9)):  # near pi: the axis from the symmetric part
-        Ri = R[i]
+        Ri = [[float(m[r][q][i]) for q in range(3)] for r in range(3)]
+        ci = float(c[i])
         k = 0
-        if Ri[1, 1] > Ri[k, k]:
+        if Ri[1][1] > Ri[k][k]:
             k = 1
-        if Ri[2, 2] > Ri[k, k]:
+        if Ri[2][2] > Ri[k][k]:
             k = 2
-        d = 1.0 - c[i]
-        nk = math.sqrt(max((Ri[k, k] - c[i]) / d, 0.0))
-        n = [nk if j == k else 0.5 * (Ri[j, k] + Ri[k, j]) / (d * nk) for j in range(3)]
-        if n[0] * v[i, 0] + n[1] * v[i, 1] + n[2] * v[i, 2] < 0.0:
+        d = 1.0 - ci
+        nk = math.sqrt(max((Ri[k][k] - ci) / d, 0.0))
+        n = [nk if j == k else 0.5 * (Ri[j][k] + Ri[k][j]) / (d * nk) for j in range(3)]
+        if n[0] * v[0][i] + n[1] * v[1][i] + n[2] * v[2][i] < 0.0:
             n = [-n[0], -n[1], -n[2]]
         fi = t[i] / math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-        out[i] = (fi * n[0], fi * n[1], fi * n[2])
+        for j in range(3):
+            out[j][i] = fi * n[j]
     return out
 
 

@@ -331,3 +331,33 @@ def test_element_strains_and_midpoint_triads_of_a_rotated_straight_rod():
     half = Rotation.from_rotvec(np.c_[0.0 * mid, 0.0 * mid, kappa * mid]).as_matrix()
     np.testing.assert_allclose(midpoint_triads(S.elements, Rz),
                                half @ S.elements.reference_triad_a, atol=1e-12)
+
+
+@pytest.mark.parametrize("planar", [True, False])
+def test_a_results_element_strains_are_its_states_after_another_evaluation(planar):
+    """SolveResult.element_strains() of a converged solve (the kernel's strains of the last
+    state evaluated) equals element_strains of its state to rounding, in the planar and the
+    3D kernel; after its System has evaluated another state (the reference), the result's
+    strains are still its own state's (element_strains, not the kernel's last)."""
+    import rodmag as rm
+
+    sec = rm.RectSection(width=1e-3, depth=1e-3)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    net = rm.Network()
+    ids = net.add_nodes([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0]])
+    net.add_rods(ids[:1], ids[1:], section=sec, material=mat, elements=6,
+                 magnetization=[1e5, 0.0, 0.0])
+    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
+    if planar:
+        net.fix(list(range(net.n_nodes)), "z", "rx", "ry")
+    res = rm.solve(net, rm.UniformField([0.0, 0.02, 0.0]))
+    S = res.system
+    assert res.converged and S.planar is planar
+    assert S._strains_of is res.state  # the kernel's strains are the result's
+    own = element_strains(S.elements, res.state.x, res.state.R)
+    assert np.abs(own[:, 5]).max() > 1.0  # bent: curvatures of order 1/m
+    np.testing.assert_allclose(res.element_strains(), own, rtol=0,
+                               atol=1e-13 * np.abs(own).max())
+    S._evaluate(S.initial_state(), 1.0)  # another state evaluated last
+    assert S._strains_of is not res.state
+    np.testing.assert_array_equal(res.element_strains(), own)
