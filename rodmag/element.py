@@ -714,14 +714,19 @@ def relative_motion_many(conn, x, R, Da, Db):
     (n_el, 3) rad (E1) and relative translation rho = J_l(psi)^-1 La^T (x_b - x_a) (n_el, 3)
     m (E2).
 
-    conn (n_el, 2) int end nodes, x (n_nodes, 3) m, R (n_nodes, 3, 3) the node rotations
-    (None: the identity, the reference state, so La = Da), Da, Db (n_el, 3, 3) the reference
-    end triads. The vectorised ``_relative_motion`` of the element kernel, with its
-    floating-point operations in its order (``so3.log_so3_many``, ``so3._jlinv_beta_many``),
-    so its strains are the kernel's bit for bit (``tests/rodmag/test_element_reference.py``);
-    in numpy, for what is evaluated once per network or result (reference strains, exported
-    strains, midpoint triads), without compiling the 3D kernel's helpers, which a planar
-    model never runs.
+    conn (n_el, 2) int end nodes, x (n_nodes, 3) m (None: rho is not formed and None is
+    returned for it), R (n_nodes, 3, 3) the node rotations (None: the identity, the reference
+    state, so La = Da), Da, Db (n_el, 3, 3) the reference end triads.
+
+    The vectorised ``_relative_motion`` of the element kernel, with its floating-point
+    operations in its order (``so3.log_so3_many``, ``so3._jlinv_beta_many``). Its results are
+    the kernel's bit for bit where numpy's ``arctan2``, ``sin`` and ``cos`` are the C
+    library's, as here, and a few ulp apart where numpy uses other implementations (SVML on
+    some AVX-512 machines); with R = None, La is Da itself, where the kernel's I Da may differ
+    in the sign of zero entries (``tests/rodmag/test_element_reference.py``). In numpy, for
+    what is evaluated once per network or result (reference strains, exported strains,
+    midpoint triads), without compiling the 3D kernel's helpers, which a planar model never
+    runs.
     """
     conn = np.asarray(conn)
     ia, ib = conn[:, 0], conn[:, 1]
@@ -739,6 +744,13 @@ def relative_motion_many(conn, x, R, Da, Db):
     M = [[la[0][i] * lb[0][j] + la[1][i] * lb[1][j] + la[2][i] * lb[2][j] for j in range(3)]
          for i in range(3)]
     p0, p1, p2 = _log_so3_components(M)
+    La = np.empty((conn.shape[0], 3, 3))
+    for i in range(3):
+        for j in range(3):
+            La[:, i, j] = la[i][j]
+    psi = np.stack([p0, p1, p2], axis=1)
+    if x is None:
+        return La, psi, None
     ss = p0 * p0 + p1 * p1 + p2 * p2
     beta = _jlinv_beta_many(ss)
     alpha = -0.5
@@ -754,11 +766,7 @@ def relative_motion_many(conn, x, R, Da, Db):
     rho = np.empty((conn.shape[0], 3))
     for i in range(3):
         rho[:, i] = J[i][0] * y[0] + J[i][1] * y[1] + J[i][2] * y[2]
-    La = np.empty((conn.shape[0], 3, 3))
-    for i in range(3):
-        for j in range(3):
-            La[:, i, j] = la[i][j]
-    return La, np.stack([p0, p1, p2], axis=1), rho
+    return La, psi, rho
 
 
 def _entries(A):
@@ -796,7 +804,7 @@ def midpoint_triads(elements: ElementArrays, R) -> np.ndarray:
     """(n_el, 3, 3) float: the midpoint triads La exp(psi / 2) (columns d1, d2, d3) at the
     node rotations R (n_nodes, 3, 3)."""
     R = np.asarray(R, dtype=float)
-    La, psi, _ = relative_motion_many(elements.connectivity, np.zeros((R.shape[0], 3)), R,
+    La, psi, _ = relative_motion_many(elements.connectivity, None, R,
                                       elements.reference_triad_a, elements.reference_triad_b)
     T = _mm_entries(_entries(La), _entries(exp_so3_many(0.5 * psi)))
     return np.stack([np.stack(row, axis=-1) for row in T], axis=1)

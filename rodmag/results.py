@@ -145,8 +145,10 @@ class SolveResult:
         Gamma (material components, dimensionless; Gamma = (1, 0, 0) unstretched) and
         kappa (1/m), Eqs. E1-E2 of ``rodmag.element``. The element kernel's, when this
         result's state is the last one its System evaluated (a converged solve's, read
-        without another pass over the elements; the planar kernel's equal the 3D ones to
-        rounding), otherwise ``rodmag.element.element_strains``'.
+        without another pass over the elements), otherwise ``rodmag.element.element_strains``'
+        of the state: the two agree to rounding (the planar kernel's, the 3D kernel's and the
+        numpy ones are the same sums, up to terms that are zero in a planar state). A result's
+        state is its record: change a copy, not ``state.x`` or ``state.R`` in place.
         """
         S = self.system
         if getattr(S, "_strains_of", None) is self.state:

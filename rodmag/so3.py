@@ -292,11 +292,13 @@ def exp_so3_many(psi) -> np.ndarray:
 
 
 def log_so3_many(R) -> np.ndarray:
-    """Rotation vectors (n, 3) rad, |psi| in [0, pi], of rotations R (n, 3, 3) (vectorised
-    :func:`_log_so3_t`: the same branches and floating-point operations, element by element;
-    the rare rotations near pi, ``tr R < -0.8``, one at a time by the same steps)."""
-    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    return np.stack(_log_so3_components(R.transpose(1, 2, 0)), axis=1)
+    """Rotation vectors (n, 3) rad, |psi| in [0, pi], of rotations R (n, 3, 3) or (3, 3)
+    (vectorised :func:`_log_so3_t`: the same branches and floating-point operations, element
+    by element, the rotations near pi, ``tr R <= -0.8``, included)."""
+    R = np.asarray(R, dtype=float)
+    if R.shape[-2:] != (3, 3) or R.ndim not in (2, 3):
+        raise ValueError(f"rotations must have shape (n, 3, 3) or (3, 3), got {R.shape}")
+    return np.stack(_log_so3_components(R.reshape(-1, 3, 3).transpose(1, 2, 0)), axis=1)
 
 
 def _log_so3_components(m):
@@ -309,24 +311,31 @@ def _log_so3_components(m):
     sn = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     t = np.arctan2(sn, c)
     small = t < 1e-4
-    f = np.where(small, 1.0 + t * t / 6.0, t / np.where(small, 1.0, sn))
+    near_pi = ~(c > -0.9)
+    # sin(t)/t form; the near-pi rotations (sn may be 0 there) are replaced below
+    f = np.where(small, 1.0 + t * t / 6.0, t / np.where(small | near_pi, 1.0, sn))
     out = [f * v[0], f * v[1], f * v[2]]
-    for i in np.flatnonzero(~(c > -0.9)):  # near pi: the axis from the symmetric part
-        Ri = [[float(m[r][q][i]) for q in range(3)] for r in range(3)]
-        ci = float(c[i])
-        k = 0
-        if Ri[1][1] > Ri[k][k]:
-            k = 1
-        if Ri[2][2] > Ri[k][k]:
-            k = 2
-        d = 1.0 - ci
-        nk = math.sqrt(max((Ri[k][k] - ci) / d, 0.0))
-        n = [nk if j == k else 0.5 * (Ri[j][k] + Ri[k][j]) / (d * nk) for j in range(3)]
-        if n[0] * v[0][i] + n[1] * v[1][i] + n[2] * v[2][i] < 0.0:
-            n = [-n[0], -n[1], -n[2]]
-        fi = t[i] / math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    at = np.flatnonzero(near_pi)
+    if at.size:
+        # the axis from the symmetric part, R + R^T = 2 c I + 2 (1 - c) n n^T, pivoting on
+        # the largest diagonal entry k (the first of equals); the sign from v = sin(t) n
+        e = [[np.asarray(m[r][q])[at] for q in range(3)] for r in range(3)]
+        ca = c[at]
+        k = np.where(e[1][1] > e[0][0], 1, 0)
+        k = np.where(e[2][2] > np.where(k == 1, e[1][1], e[0][0]), 2, k)
+        d = 1.0 - ca
+        nk = np.sqrt(np.maximum((np.choose(k, [e[0][0], e[1][1], e[2][2]]) - ca) / d, 0.0))
+        n = []
         for j in range(3):
-            out[j][i] = fi * n[j]
+            rjk = np.choose(k, [e[j][0], e[j][1], e[j][2]])
+            rkj = np.choose(k, [e[0][j], e[1][j], e[2][j]])
+            n.append(np.where(k == j, nk, 0.5 * (rjk + rkj) / (d * nk)))
+        va = [v[j][at] for j in range(3)]
+        flip = n[0] * va[0] + n[1] * va[1] + n[2] * va[2] < 0.0
+        n = [np.where(flip, -n[j], n[j]) for j in range(3)]
+        fa = t[at] / np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        for j in range(3):
+            out[j][at] = fa * n[j]
     return out
 
 

@@ -242,12 +242,15 @@ def _compile_planar_factorisation() -> None:
 def _compile_generic_block_solve(b: int = 2, numeric: bool = False) -> None:
     """The node-blocked solve for block sizes without an unrolled one (b = 2: the planar
     position relaxation's), on one dense SPD diagonal block factor with the argument types
-    of a ``BlockAnalysis``, without the analysis's own kernels (the planar part's);
-    ``numeric``: first that block's factorisation by the kernel for blocks of 2
-    (``_block_numeric_2``, b must be 2)."""
+    of a ``BlockAnalysis``, without running the analysis's own kernels; ``numeric``: first
+    that block's factorisation by the kernel for blocks of 2 (``_block_numeric_2``; b must
+    be 2)."""
     import numpy as np
 
     from rodmag._blockldl import _block_numeric_2, _block_solve_any
+
+    if numeric and b != 2:
+        raise ValueError(f"the unrolled factorisation compiled here is for b = 2, got b = {b}")
 
     Lp = np.zeros(2, np.int64)  # one group, no block below the diagonal
     Li = np.empty(0, np.int32)

@@ -430,8 +430,8 @@ def test_the_warm_up_compiles_what_a_system_calls_with_the_same_types(monkeypatc
     factorisation part's block kernels and backward-error check are compiled (the latter
     needs an indefinite matrix: an SPD one's solves are not checked) with the argument
     types a System, its solves and its results use: a 3D System built, its tangent
-    factorised by blocks of 3 and an indefinite one solved afterwards, and a result's
-    rotation read, add no signature."""
+    factorised by blocks of 3 and an indefinite one solved afterwards, add no signature;
+    nor does a solve whose result's rotation is read (numpy since the eighth pass)."""
     import numpy as np
     import scipy.sparse as sp
 

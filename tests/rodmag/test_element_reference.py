@@ -23,6 +23,8 @@ strains it hands out) and ``relative_motion_many`` (the numpy strains of network
 exports) against the single-element results and, bit for bit, the kernel's ``_relative_motion``.
 """
 
+import math
+
 import numba as nb
 import numpy as np
 import pytest
@@ -261,12 +263,29 @@ def _kernel_relative_motion(conn, x, R, Da, Db, La, psi, rho):
             rho[e, i] = r[i]
 
 
+def _numpy_transcendentals_are_libms():
+    """numpy's float64 arctan2, sin and cos give math's (the C library's) bits on a sample:
+    then numpy code doing numba's operations in numba's order gives numba's bits."""
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=2000), rng.normal(size=2000)
+    return (all(np.arctan2(p, q) == math.atan2(p, q) for p, q in zip(a, b, strict=True))
+            and all(np.sin(p) == math.sin(p) and np.cos(p) == math.cos(p) for p in a))
+
+
 @pytest.mark.parametrize("angle", [0.0, 1e-7, 0.05, 0.45, 1.0, 1.6, 2.5, 2.8, 3.1, np.pi])
 def test_relative_motion_many_is_the_kernels_bit_for_bit(angle):
     """La, psi and rho of the numpy ``relative_motion_many`` equal the element kernel's
-    ``_relative_motion`` exactly, at relative rotations of every branch of the logarithm
-    and of J_l^-1 (short and long series, closed form, near pi, at pi), at a deformed state
-    and at the reference (R = None: La = Da), and psi is scipy's rotation vector."""
+    ``_relative_motion`` exactly (to 4 ulp where numpy's arctan2, sin or cos are not the C
+    library's: SVML on some AVX-512 machines), at relative rotations of every branch of the
+    logarithm and of J_l^-1 (short and long series, closed form, near pi, at pi), at a
+    deformed state and at the reference (R = None: La = Da), and psi is scipy's rotation
+    vector."""
+    if _numpy_transcendentals_are_libms():
+        same = np.testing.assert_array_equal
+    else:  # pragma: no cover - platform dependent
+
+        def same(a, b):
+            np.testing.assert_array_max_ulp(a, b, maxulp=4)
     rng = np.random.default_rng(int(angle * 1000) + 7)
     n_el = 300
     conn = rng.integers(0, 120, size=(n_el, 2))
@@ -286,9 +305,9 @@ def test_relative_motion_many_is_the_kernels_bit_for_bit(angle):
         La, psi, rho = relative_motion_many(conn, x, R, Da, Db)
         kLa, kpsi, krho = (np.empty((n_el, 3, 3)), np.empty((n_el, 3)), np.empty((n_el, 3)))
         _kernel_relative_motion(conn, x, Rk, Da, Db, kLa, kpsi, krho)
-        np.testing.assert_array_equal(La, kLa)
-        np.testing.assert_array_equal(psi, kpsi)
-        np.testing.assert_array_equal(rho, krho)
+        np.testing.assert_array_equal(La, kLa)  # products and sums only
+        same(psi, kpsi)
+        same(rho, krho)
         Lb = Db if R is None else R[conn[:, 1]] @ Db
         if angle < 3.1:  # away from pi, where the rotation vector's sign is a choice
             np.testing.assert_allclose(

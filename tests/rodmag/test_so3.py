@@ -110,3 +110,26 @@ def test_short_series_equal_the_full_series_and_closed_forms(fn):
               so3._jlinv_coefficients: (-0.5, (1 - h / np.tan(h)) / t**2)}[fn]
     got = fn(so3._SHORT_S * (1 - 1e-15))
     np.testing.assert_allclose([got[0], got[3]], closed, rtol=1e-13)
+
+
+def test_log_so3_many_at_pi_and_on_bad_shapes():
+    """The half turns about the axes (sin t = 0 exactly, the near-pi branch) give pi times
+    the axis without a floating-point warning, as log_so3 does; a stack mixing them with
+    small and general rotations gives each one's log_so3; a shape that is not (n, 3, 3) or
+    (3, 3) is refused with the shape named."""
+    import warnings
+
+    from rodmag.so3 import exp_so3, log_so3, log_so3_many
+
+    turns = np.array([np.diag(d) for d in ([1.0, -1, -1], [-1.0, 1, -1], [-1.0, -1, 1])])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = log_so3_many(turns)
+    np.testing.assert_allclose(np.abs(got), np.pi * np.eye(3), atol=1e-15)
+    mixed = np.concatenate([turns, [exp_so3([1e-9, 0, 0]), exp_so3([0.3, -1.2, 2.0]),
+                                    exp_so3([0.0, 3.0, 0.1])]])
+    for R, psi in zip(mixed, log_so3_many(mixed), strict=True):
+        np.testing.assert_array_equal(psi, log_so3(R))
+        np.testing.assert_allclose(exp_so3(psi), R, atol=1e-14)
+    with pytest.raises(ValueError, match=r"\(4, 4\)"):
+        log_so3_many(np.zeros((4, 4)))
