@@ -11,8 +11,9 @@ compile worker, and the ``kernels compiled in X s`` the run printed; then the me
 compile worker's): a ``sitecustomize`` module written to a temporary folder put first on
 PYTHONPATH registers a ``numba:compile`` listener and, at exit, writes each process's
 top-level compiles (start, seconds, function). The table then shows the seconds each process
-spent compiling and how many kernels it compiled. The logging adds its own cost (numba is
-imported at interpreter start), so compare such rows with each other only.
+(the command's, "process", and its compile worker, "worker") spent compiling and how many
+kernels it compiled. The logging adds its own cost (numba is imported at interpreter
+start), so compare such rows with each other only.
 
 The machine is shared and changes speed by phases: compare codes in alternating runs (two
 installs, this script run from each in turn), not against numbers taken at another time.
@@ -30,6 +31,7 @@ import argparse
 import os
 import re
 import resource
+import signal
 import statistics
 import subprocess
 import sys
@@ -39,7 +41,7 @@ from pathlib import Path
 
 #: the sitecustomize of ``--log-compiles`` (written into a temporary folder on PYTHONPATH)
 _LISTENER = '''
-import atexit, os, time
+import atexit, os, sys, time
 _T0 = time.perf_counter()
 _rows, _stack = [], []
 try:
@@ -63,6 +65,9 @@ def _dump():
     if _rows:
         with open(os.path.join(os.environ["RODMAG_COMPILE_LOG"], f"{os.getpid()}.txt"),
                   "w") as f:
+            worker = "rodmag.app.warmup" in " ".join(sys.argv) or sys.argv[0].endswith(
+                os.path.join("app", "warmup.py"))
+            f.write("worker\\n" if worker else "process\\n")
             for start, seconds, name in _rows:
                 f.write(f"{start:.3f} {seconds:.3f} {name}\\n")
 
@@ -79,13 +84,15 @@ def compiled_seconds(stderr: str) -> float | None:
     return float(m.group(1)) if m else None
 
 
-def read_compile_logs(folder: Path) -> list[tuple[float, int]]:
-    """(seconds compiling, kernels) per process from the listener's files, largest first."""
+def read_compile_logs(folder: Path) -> list[tuple[str, float, int]]:
+    """(role, seconds compiling, kernels) per process from the listener's files: the role is
+    ``process`` (the command's own) or ``worker`` (a compile worker), the process first."""
     out = []
     for f in sorted(Path(folder).glob("*.txt")):
-        rows = [line.split() for line in f.read_text().splitlines() if line.strip()]
-        out.append((sum(float(r[1]) for r in rows), len(rows)))
-    return sorted(out, reverse=True)
+        role, *lines = f.read_text().splitlines()
+        rows = [line.split() for line in lines if line.strip()]
+        out.append((role, sum(float(r[1]) for r in rows), len(rows)))
+    return sorted(out, key=lambda r: (r[0] != "process", -r[1]))
 
 
 def _command(full: bool, out: Path) -> list[str]:
@@ -94,26 +101,47 @@ def _command(full: bool, out: Path) -> list[str]:
     return [sys.executable, "-m", "rodmag.app.cli", "demo", "--out", str(out), "--no-progress"]
 
 
-def run_once(cache: Path, out: Path, *, full: bool, log: Path | None) -> dict:
-    """One run of the command on the cache folder ``cache``: wall s, user CPU s (the
-    process and its children), compiled s, and the compile logs when ``log`` is given."""
+def _environment(cache: Path, log: Path | None) -> dict:
+    """The runs' environment: the cache folder, PYTHONPATH entries made absolute (the runs
+    start in an empty folder of their own), and the listener's folder first with ``log``."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    paths = [os.path.abspath(p) for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    if log is not None:
+        env["RODMAG_COMPILE_LOG"] = str(log)
+        paths.insert(0, str(log / "site"))
+    if paths:
+        env["PYTHONPATH"] = os.pathsep.join(paths)
+    return env
+
+
+def run_once(cache: Path, out: Path, work: Path, *, full: bool, log: Path | None,
+             timeout: float = 1800.0) -> dict:
+    """One run of the command, in the empty folder ``work`` (so that no folder where the
+    script was started is imported), on the cache folder ``cache``: wall s, user CPU s (the
+    process and its children), compiled s, and the compile logs when ``log`` is given.
+    Raises RuntimeError when the run fails or exceeds ``timeout`` s (its whole process
+    group, the compile worker included, is then stopped)."""
+    env = _environment(cache, log)
     if log is not None:
         for f in log.glob("*.txt"):
             f.unlink()
-        env["RODMAG_COMPILE_LOG"] = str(log)
-        env["PYTHONPATH"] = os.pathsep.join(
-            [str(log / "site")] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(_command(full, out), env=env, capture_output=True, text=True,
-                          timeout=1800, cwd=tempfile.gettempdir())
+    proc = subprocess.Popen(_command(full, out), env=env, cwd=work, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        _, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise RuntimeError(f"the run took more than {timeout:g} s and was stopped") from None
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
-        raise SystemExit(f"the run failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
+        raise RuntimeError(f"the run failed (exit {proc.returncode}):\n{stderr[-2000:]}")
     row = {"wall": wall, "user": after.ru_utime - before.ru_utime,
-           "compiled": compiled_seconds(proc.stderr)}
+           "compiled": compiled_seconds(stderr)}
     if log is not None:
         row["parts"] = read_compile_logs(log)
     return row
@@ -129,25 +157,34 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     if args.rounds < 1:
         ap.error(f"--rounds must be at least 1, got {args.rounds}")
-    import rodmag
-
     what = "warm_up()" if args.full else "rodmag demo"
-    print(f"{what}, rodmag from {Path(rodmag.__file__).parent}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f}\n")
     rows = []
     with tempfile.TemporaryDirectory(prefix="rodmag-cold-") as tmp:
         tmp = Path(tmp)
+        work = tmp / "work"
+        work.mkdir()
         log = None
         if args.log_compiles:
             log = tmp / "log"
             (log / "site").mkdir(parents=True)
             (log / "site" / "sitecustomize.py").write_text(_LISTENER)
+        where = subprocess.run([sys.executable, "-c", "import rodmag; print(rodmag.__file__)"],
+                               env=_environment(tmp, None), cwd=work, capture_output=True,
+                               text=True, check=True).stdout.strip()
+        print(f"{what}, rodmag from {Path(where).parent}, {os.cpu_count()} cores, "
+              f"load average {os.getloadavg()[0]:.2f}\n")
         for k in range(args.rounds):
             cache = tmp / f"cache{k}"
             cache.mkdir()
-            cold = run_once(cache, tmp / "out", full=args.full, log=log)
-            warm = run_once(cache, tmp / "out", full=args.full, log=None)
+            try:
+                cold = run_once(cache, tmp / "out", work, full=args.full, log=log)
+                warm = run_once(cache, tmp / "out", work, full=args.full, log=None)
+            except RuntimeError as e:  # keep the rounds done so far
+                print(f"round {k + 1}: {e}", file=sys.stderr)
+                break
             rows.append((cold, warm))
+    if not rows:
+        raise SystemExit("no round completed")
     head = "| run | cold wall s | user CPU s | kernels compiled in s | warm wall s |"
     if args.log_compiles:
         head += " compiling per process s (kernels) |"
@@ -158,7 +195,8 @@ def main(argv=None) -> None:
                 f"{cold['compiled'] if cold['compiled'] is not None else '-'} | "
                 f"{warm['wall']:.1f} |")
         if args.log_compiles:
-            line += " " + ", ".join(f"{s:.1f} ({n})" for s, n in cold["parts"]) + " |"
+            parts = ", ".join(f"{role} {s:.1f} ({n})" for role, s, n in cold["parts"])
+            line += f" {parts or 'no compile events logged'} |"
         print(line)
     med = statistics.median
     compiled = [c["compiled"] for c, _ in rows if c["compiled"] is not None]
