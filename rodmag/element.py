@@ -728,6 +728,13 @@ def relative_motion_many(conn, x, R, Da, Db):
     midpoint triads), without compiling the 3D kernel's helpers, which a planar model never
     runs.
     """
+    la, psi, rho = _relative_motion_entries(conn, x, R, Da, Db)
+    return _from_entries(la), np.stack(psi, axis=1), rho
+
+
+def _relative_motion_entries(conn, x, R, Da, Db):
+    """:func:`relative_motion_many` with La and psi as their entries: la[i][j] and psi[i]
+    ((n_el,) arrays each); rho (n_el, 3) or None."""
     conn = np.asarray(conn)
     ia, ib = conn[:, 0], conn[:, 1]
     # every 3 x 3 as its entries, (n_el,) arrays: numpy then runs one loop over the elements
@@ -743,14 +750,9 @@ def relative_motion_many(conn, x, R, Da, Db):
     # M = La^T Lb, M_ij = sum_k La_ki Lb_kj in the order k = 0, 1, 2 (``_tmtm``)
     M = [[la[0][i] * lb[0][j] + la[1][i] * lb[1][j] + la[2][i] * lb[2][j] for j in range(3)]
          for i in range(3)]
-    p0, p1, p2 = _log_so3_components(M)
-    La = np.empty((conn.shape[0], 3, 3))
-    for i in range(3):
-        for j in range(3):
-            La[:, i, j] = la[i][j]
-    psi = np.stack([p0, p1, p2], axis=1)
+    p0, p1, p2 = psi = _log_so3_components(M)
     if x is None:
-        return La, psi, None
+        return la, psi, None
     ss = p0 * p0 + p1 * p1 + p2 * p2
     beta = _jlinv_beta_many(ss)
     alpha = -0.5
@@ -766,12 +768,22 @@ def relative_motion_many(conn, x, R, Da, Db):
     rho = np.empty((conn.shape[0], 3))
     for i in range(3):
         rho[:, i] = J[i][0] * y[0] + J[i][1] * y[1] + J[i][2] * y[2]
-    return La, psi, rho
+    return la, psi, rho
 
 
 def _entries(A):
     """(3, 3, n) contiguous: the entries A[:, i, j] of an (n, 3, 3) stack as rows."""
     return np.ascontiguousarray(np.asarray(A, dtype=float).transpose(1, 2, 0))
+
+
+def _from_entries(a):
+    """(n, 3, 3) float from the entries a[i][j] ((n,) arrays): the inverse of
+    :func:`_entries`."""
+    out = np.empty((len(a[0][0]), 3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[:, i, j] = a[i][j]
+    return out
 
 
 def _mm_entries(a, b):
@@ -803,9 +815,8 @@ def element_strains(elements: ElementArrays, x, R) -> np.ndarray:
 def midpoint_triads(elements: ElementArrays, R) -> np.ndarray:
     """(n_el, 3, 3) float: the midpoint triads La exp(psi / 2) (columns d1, d2, d3) at the
     node rotations R (n_nodes, 3, 3)."""
-    R = np.asarray(R, dtype=float)
-    La, psi, _ = relative_motion_many(elements.connectivity, None, R,
-                                      elements.reference_triad_a, elements.reference_triad_b)
-    T = _mm_entries(_entries(La), _entries(exp_so3_many(0.5 * psi)))
-    return np.stack([np.stack(row, axis=-1) for row in T], axis=1)
-
+    la, psi, _ = _relative_motion_entries(elements.connectivity, None, R,
+                                          elements.reference_triad_a,
+                                          elements.reference_triad_b)
+    half = exp_so3_many(0.5 * np.stack(psi, axis=1))
+    return _from_entries(_mm_entries(la, _entries(half)))

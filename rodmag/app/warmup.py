@@ -174,12 +174,11 @@ def _tiny_cantilever(planar: bool):
 
 def _tiny_solve(planar_only: bool = False) -> None:
     """A 4-element magnetic cantilever in 3D (unless ``planar_only``) and a planar one: the
-    kernels of a solve, and of reading a result's rotations (``SolveResult.rotation_vector``,
-    the VTU export)."""
+    kernels of a solve (a result's rotations, strains and triads are numpy)."""
     import rodmag as rm
 
     for planar in (True,) if planar_only else (False, True):
-        rm.solve(*_tiny_cantilever(planar)).rotation_vector(1)
+        rm.solve(*_tiny_cantilever(planar))
 
 
 def _compile_elements() -> None:
