@@ -46,7 +46,7 @@ zero. For a symmetric tangent both reduce to the usual inertia and eigenvalue.
 from __future__ import annotations
 
 import os
-import sys
+import weakref
 
 import numba as nb
 import numpy as np
@@ -57,8 +57,8 @@ import scipy.sparse.linalg as spla
 from ._blockldl import BlockAnalysis
 from ._memory import release_freed_memory
 
-__all__ = ["factorize", "tangent_inertia", "lowest_eigenvalue", "negative_pivots",
-           "set_backend", "backend"]
+__all__ = ["factorize", "FactorWorkspace", "tangent_inertia", "lowest_eigenvalue",
+           "negative_pivots", "set_backend", "backend"]
 
 #: Tangents up to this size are analysed with dense eigenvalue routines.
 _DENSE_MAX = 3000
@@ -681,10 +681,6 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup, 
     return aptr, asrc, aoff
 
 
-#: reuse the values array of a dead factor for the next one of its pattern. It saves the
-#: page faults of a fresh allocation (~10 % of a 100 x 100 factorisation) but keeps one
-#: more array alive: a 100 x 100 solve peaked 0.19 GiB higher (2.76 against 2.57). Off.
-_REUSE_VALUES = False
 
 
 @nb.njit(cache=True)
@@ -967,7 +963,6 @@ class _Symbolic:
         self._upper = None
         self._rows = None
         self.sptr = None
-        self.spare = None  # a supernodal factor's values to reuse (``_ldl``)
         #: the numeric kernel used by default for this pattern
         self.supernodal = bool(_SUPERNODAL and n > 0 and self.nnz_L >= _SUPERNODAL_MIN_NNZ)
         if self.supernodal:
@@ -1097,6 +1092,57 @@ def _backward_ok(K, Knorm: float, x, b, r):
     return bool(err <= _BACKWARD_TOL * (Knorm * xmax + bn))
 
 
+class FactorWorkspace:
+    """Memory, owned elsewhere, that a supernodal factor writes its values into.
+
+    A Newton iteration assembles the tangent from the element matrices, factorises it,
+    solves once and drops the factor; the element matrices are not read again before the
+    next evaluation overwrites them. Their buffer (``System``: (n_el, m, m) float, 165 MiB
+    for a 100 x 100 lattice) can then hold the factor's values (185 MiB there when
+    allocated apart) instead of a fresh array, which costs the operating system's page
+    faults and zeroing (10 to 12 % of that factorisation, a share that grows with the
+    size) and adds one large array to the solve's peak memory.
+
+    ``buffer`` (k,) float64, C-contiguous. A factor needing at most k values gets a view of
+    its first entries; a larger one allocates its own. The workspace remembers (weakly) the
+    factor it lent its memory to: :attr:`in_use` is True while that factor lives, and the
+    owner must not write into the buffer then (``System`` raises RuntimeError). It is
+    explicit state: only callers that pass it to :func:`factorize` (the Newton solver)
+    share memory this way.
+    """
+
+    __slots__ = ("_buffer", "_user")
+
+    def __init__(self, buffer):
+        if not (isinstance(buffer, np.ndarray) and buffer.ndim == 1
+                and buffer.dtype == np.float64 and buffer.flags.c_contiguous):
+            raise ValueError("buffer must be a 1D C-contiguous float64 array, got "
+                             f"{getattr(buffer, 'shape', None)} "
+                             f"{getattr(buffer, 'dtype', type(buffer).__name__)}")
+        self._buffer = buffer
+        self._user = None
+
+    @property
+    def size(self) -> int:
+        """Number of float64 values the buffer holds."""
+        return int(self._buffer.size)
+
+    @property
+    def in_use(self) -> bool:
+        """True while a factor whose values live in the buffer is alive."""
+        return self._user is not None and self._user() is not None
+
+    def _take(self, n: int):
+        """The buffer's first n values, or None (too small, or still in use)."""
+        if n > self._buffer.size or self.in_use:
+            return None
+        return self._buffer[:n]
+
+    def _lend(self, factor) -> None:
+        """Record ``factor`` as the user of the buffer (its values came from _take)."""
+        self._user = weakref.ref(factor)
+
+
 class LDLFactor:
     """L D L^T of a symmetric tangent (see the module docstring). ``solve(b)`` for (n,) or
     (n, k) b; ``negative_pivots`` = number of negative eigenvalues of K (its inertia).
@@ -1147,14 +1193,6 @@ class LDLFactor:
     def supernodal(self) -> bool:
         """True for a supernodal factor (``kernel``)."""
         return self.kernel == "supernodal"
-
-    def __del__(self):
-        # hand the values to the next factorisation of this pattern, unless something
-        # else (a copy of this factor) still refers to them
-        L = getattr(self, "_L", None)
-        if (_REUSE_VALUES and getattr(self, "supernodal", False)
-                and getattr(self._sym, "spare", 0) is None and sys.getrefcount(L) <= 3):
-            self._sym.spare = L
 
     def _superlu(self):
         if self._fallback is None:
@@ -1252,10 +1290,12 @@ def _symbolic(K) -> _Symbolic:
     return sym
 
 
-def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None):
+def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None,
+         workspace: FactorWorkspace | None = None):
     """LDLFactor of a symmetric CSR K, or None when a pivot vanished. ``kernel`` (one of
     ``_KERNELS``; default: the pattern's ``_Symbolic.kernel``) chooses the numeric kernel;
-    ``supernodal`` True / False is short for "supernodal" / "simplicial"."""
+    ``supernodal`` True / False is short for "supernodal" / "simplicial". A supernodal
+    factor writes its values into ``workspace`` when it is free and large enough."""
     if getattr(K, "_rodmag_pattern", None) is None and not (
             sp.isspmatrix_csr(K) and K.has_canonical_format):
         K = sp.csr_matrix(K)
@@ -1276,12 +1316,13 @@ def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None):
     D = np.empty(n)
     if kernel == "supernodal":
         sym.supernodes()
-        # the values array of a factor no longer used (``LDLFactor.__del__``): reusing it
-        # saves the operating system's page faults and zeroing on a fresh allocation
-        Lx, sym.spare = (sym.spare if _REUSE_VALUES else None), None
+        # memory already in use (``FactorWorkspace``): no page faults or zeroing of a fresh
+        # allocation, and one large array fewer at the solve's peak
+        if 8 * sym.nnz_Lx >= _TRIM_BYTES:  # the solve's peak comes: first return the
+            release_freed_memory()  # heap's freed pages (``rodmag._memory``)
+        Lx = None if workspace is None else workspace._take(sym.nnz_Lx)
+        borrowed = Lx is not None
         if Lx is None:
-            if 8 * sym.nnz_Lx >= _TRIM_BYTES:  # the largest array of a solve: first return
-                release_freed_memory()  # the heap's freed pages (``rodmag._memory``)
             Lx = np.empty(sym.nnz_Lx)
         bad = _sn_numeric(sym.sptr, sym.rptr, sym.rows, sym.xptr, sym.col2sup, sym.aptr,
                           sym.asrc, sym.aoff, data, Lx, D, _PIVOT_TOL * dmax)
@@ -1297,10 +1338,11 @@ def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None):
                            _PIVOT_TOL * dmax)
         L = (Lp, Li, Lx)
     if bad >= 0:
-        if kernel == "supernodal":
-            sym.spare = Lx
         return None
-    return LDLFactor(K, sym, L, D, kernel)
+    f = LDLFactor(K, sym, L, D, kernel)
+    if kernel == "supernodal" and borrowed:
+        workspace._lend(f)
+    return f
 
 
 class _ScaledLU:
@@ -1366,17 +1408,19 @@ def _splu(K, symmetric: bool):
     return _ScaledLU(K)
 
 
-def factorize(K, symmetric: bool = True):
+def factorize(K, symmetric: bool = True, *, workspace: FactorWorkspace | None = None):
     """Factorisation of the tangent K with a ``solve(b)`` method.
 
     ``symmetric=True``: LDL^T with the pattern's symbolic analysis reused (``LDLFactor``);
     if a pivot vanishes, or with ``set_backend("superlu")``, SuperLU with the symmetric
     ordering and diagonal pivots, then threshold pivoting. ``symmetric=False`` (e.g. under
     dead moments): SuperLU with threshold partial pivoting (diagonal preferred).
+    ``workspace``: a :class:`FactorWorkspace` a supernodal factor may write its values
+    into (the factor is then valid only until the workspace's owner reuses that memory).
     Raises ``RuntimeError`` if K is singular.
     """
     if symmetric and _backend == "auto" and K.shape[0] > 0:
-        f = _ldl(K)
+        f = _ldl(K, workspace=workspace)
         if f is not None:
             return f
     return _splu(K, symmetric)

@@ -173,7 +173,10 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
     moved, index, at = system.position_dofs
     r_pos = np.bincount(index, weights=r[moved], minlength=K.shape[0])
     try:
-        dx = -factorize(K).solve(r_pos)
+        # its values go into the element tangents' buffer, which holds the position
+        # Hessians now assembled into K (``System._tangent_workspace``); the factor is
+        # dropped here, before the next evaluation writes there again
+        dx = -factorize(K, workspace=system._tangent_workspace()).solve(r_pos)
     except RuntimeError:
         return state
     if not np.all(np.isfinite(dx)):
@@ -288,9 +291,12 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
         if deadline is not None and time.perf_counter() > deadline:
             return outcome(state, False, it, "wall-time limit reached", timed_out=True)
         try:
-            lu = factorize(K, system.symmetric_tangent)
+            # the factor's values go into the element tangents' buffer: K is assembled, and
+            # the factor is dropped below, before the next evaluation writes there again
+            lu = factorize(K, system.symmetric_tangent, workspace=system._tangent_workspace())
             dq_free = -lu.solve(r)
         except RuntimeError as exc:  # singular factor
+            lu = None
             return outcome(state, False, it, f"tangent is singular ({exc})")
         if system.symmetric_tangent:
             p = negative_pivots(lu)

@@ -45,6 +45,7 @@ from .assembly import Pattern, scatter_vector
 from .element import ElementArrays, element_strains, evaluate_elements, evaluate_positions
 from .fields import DipoleField, Field, SumField, UniformField
 from .foundation import FoundationSet
+from .linsolve import FactorWorkspace
 from .network import DOF_NAMES, Network
 from .planar import (
     PLANAR_LOCAL_DOFS,
@@ -378,7 +379,11 @@ class System:
         m = self._ke_dofs.size
         self._ke = np.empty((conn.shape[0], m, m))
         self._ke_full = self._ke if m == 12 else None  # (n_el, 12, 12) for element_terms
-        self._last_ke = (self._ke, self._ke_dofs)
+        self._last_ke = None  # (ke, ke_dofs) of the last evaluation, while ke holds them
+        self._last_state = None
+        #: the element tangents' buffer, lent to the Newton solver's factors
+        #: (``_tangent_workspace``)
+        self._workspace = None
         self._energy = np.empty((conn.shape[0], 2))
         self._strains = np.empty((conn.shape[0], 6))
         self._strains_of = None
@@ -634,6 +639,7 @@ class System:
         the residuals are then (n_el, 6) on the local DOFs ``PLANAR_LOCAL_DOFS`` (their
         global DOFs in ``_fe_dofs``, as after every call)."""
         parallel = self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS
+        self._claim_tangent_buffer()
         self._strains_of = None  # until the kernel below has filled _strains
         if not full and (self._planar if planar is None else planar and self._planar):
             fe, ke, ke_dofs, fe_dofs = (self._fe_planar, self._ke, self._ke_dofs,
@@ -651,11 +657,32 @@ class System:
                               ke_dofs=ke_dofs)
         self._last_lam = float(lam)
         self._last_x = state.x
+        self._last_state = state
+        self._last_call = (full, planar)
         self._last_ke = (ke, ke_dofs)
         self._fe_dofs = fe_dofs
         #: the State whose element strains ``_strains`` holds (the last one evaluated)
         self._strains_of = state
         return fe, ke, self._energy
+
+    def _tangent_workspace(self) -> FactorWorkspace:
+        """The element tangents' buffer ``_ke`` as a :class:`rodmag.linsolve.FactorWorkspace`
+        for the next factorisation (the Newton solver's, once the tangent is assembled).
+
+        The element tangents it holds are given up: :meth:`last_tangent` evaluates them
+        again. While a factor lent the buffer lives, evaluating elements raises
+        RuntimeError (``_claim_tangent_buffer``)."""
+        if self._workspace is None:
+            self._workspace = FactorWorkspace(self._ke.reshape(-1))
+        self._last_ke = None
+        return self._workspace
+
+    def _claim_tangent_buffer(self) -> None:
+        """Before ``_ke`` is written: no factor may still hold its values there."""
+        if self._workspace is not None and self._workspace.in_use:
+            raise RuntimeError("the element tangents' buffer still holds the values of a "
+                               "live factorisation (System._tangent_workspace); drop that "
+                               "factor before evaluating the elements again")
 
     def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
         """r - lam F in place (F the dead nodal loads; nothing to do without loads)."""
@@ -682,7 +709,11 @@ class System:
         parallel = self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS
         if self._planar:  # the in-plane positions only (z is held in a planar model)
             n_el = self._fe.shape[0]
-            fp, kp = np.empty((n_el, 4)), np.empty((n_el, 4, 4))
+            # the position Hessians go into the element tangents' buffer (already resident;
+            # n_el x 16 of its n_el x 36 values), whose tangents this gives up
+            self._claim_tangent_buffer()
+            self._last_ke = None
+            fp, kp = np.empty((n_el, 4)), self._ke.reshape(-1)[:16 * n_el].reshape(n_el, 4, 4)
             evaluate_planar_positions(self.elements, state.x, state.R,
                                       self._uniform_field[0], lam, fp, kp, parallel=parallel)
             edofs, local = self._edofs_planar_pos, PLANAR_POSITION_DOFS
@@ -743,7 +774,13 @@ class System:
         return K
 
     def last_tangent(self):
-        """Free-free tangent (csr) of the state last passed to :meth:`element_terms`."""
+        """Free-free tangent (csr) of the state last passed to :meth:`element_terms`
+        (evaluated again if its element tangents' buffer has been used since)."""
+        if self._last_ke is None:
+            if self._last_state is None:
+                raise RuntimeError("last_tangent: no state has been evaluated yet")
+            full, planar = self._last_call
+            self._element_terms(self._last_state, self._last_lam, full, planar)
         ke, ke_dofs = self._last_ke
         return self._with_moments(self._with_foundations(self.pattern.assemble(ke, ke_dofs),
                                                          self._last_x), self._last_lam)

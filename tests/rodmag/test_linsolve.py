@@ -336,30 +336,44 @@ def test_supernodal_vanishing_pivot_hands_over_to_superlu(monkeypatch):
     assert f.negative_pivots == 1 == int(np.count_nonzero(np.linalg.eigvalsh(K.toarray()) < 0))
 
 
-def test_supernodal_values_are_reused_only_when_unreferenced(monkeypatch):
-    import copy
-    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0, _REUSE_VALUES=True)
+def test_a_workspace_holds_the_values_of_one_live_factor_at_a_time(monkeypatch):
+    import gc
+    _fresh(monkeypatch, _SUPERNODAL_MIN_NNZ=0)
     K, _ = _block_matrix(8, 3, "spd", seed=9)
-    f = ls.factorize(K)
-    sym, D = f._sym, f.D.copy()
-    assert f.supernodal and sym.spare is None
-    g = copy.copy(f)  # shares f's values
+    ref = ls.factorize(K)  # its own values
+    assert ref.supernodal
+    n = ref._L.size
+    buf = np.full(n + 7, np.nan)
+    ws = ls.FactorWorkspace(buf)
+    assert ws.size == n + 7 and not ws.in_use
+    ref2 = ls.factorize(2.0 * K)
+    f = ls.factorize(2.0 * K, workspace=ws)  # into the NaN-filled buffer
+    assert np.shares_memory(f._L, buf) and ws.in_use
+    np.testing.assert_array_equal(f._L, ref2._L)
+    np.testing.assert_array_equal(f.D, ref2.D)
+    b = np.arange(K.shape[0], dtype=float)
+    np.testing.assert_allclose(f.solve(b), 0.5 * ref.solve(b), rtol=1e-12)
+    g = ls.factorize(K, workspace=ws)  # the buffer is taken: g allocates its own
+    assert not np.shares_memory(g._L, buf)
+    np.testing.assert_array_equal(g._L, ref._L)
     del f
-    assert sym.spare is None  # g still uses them
-    del g
-    assert sym.spare is not None
-    spare = sym.spare
-    h = ls.factorize(2.0 * K)
-    assert h._L is spare and sym.spare is None
-    assert np.allclose(h.D, 2.0 * D, rtol=1e-13)
-    fresh = ls.factorize(2.0 * K)  # h is alive: a new array
-    assert fresh._L is not h._L and np.array_equal(fresh._L, h._L)  # nothing stale left
-    del h, fresh
-    monkeypatch.setattr(ls, "_REUSE_VALUES", False)
-    sym.spare = None
-    f = ls.factorize(K)
-    del f
-    assert sym.spare is None
+    gc.collect()
+    assert not ws.in_use
+    h = ls.factorize(K, workspace=ws)  # free again: h writes there, nothing of f left
+    assert np.shares_memory(h._L, buf)
+    np.testing.assert_array_equal(h._L, ref._L)
+    np.testing.assert_array_equal(h.D, ref.D)
+    del h
+    small = ls.FactorWorkspace(np.empty(n - 1))  # too small: a fresh array
+    f = ls.factorize(K, workspace=small)
+    assert not np.shares_memory(f._L, small._buffer) and not small.in_use
+
+
+@pytest.mark.parametrize("bad", [np.empty((3, 3)), np.empty(4, np.float32),
+                                 np.empty(8)[::2], [0.0, 1.0]])
+def test_a_workspace_buffer_must_be_flat_contiguous_float64(bad):
+    with pytest.raises(ValueError, match="1D C-contiguous float64"):
+        ls.FactorWorkspace(bad)
 
 
 def test_the_kernel_is_chosen_by_the_size_of_L(monkeypatch):
