@@ -812,6 +812,26 @@ def element_strains(elements: ElementArrays, x, R) -> np.ndarray:
     return np.concatenate([rho / L0, psi / L0], axis=1)
 
 
+def stress_resultants(elements: ElementArrays, strains):
+    """Strain changes and elastic stress resultants per element from its strains (E3).
+
+    ``strains`` (n_el, 6) float: [Gamma (3), dimensionless; kappa (3), 1/m], as
+    :func:`element_strains` gives them. Returns (ds (n_el, 6): [Gamma - Gamma0, kappa -
+    kappa0]; n (n_el, 3) N = C_N (Gamma - Gamma0): axial, shear, shear; m (n_el, 3) N m =
+    C_M (kappa - kappa0): torsion, bending, bending), all in material components (d1, d2,
+    d3); the element kernel's stress resultants at the same strains."""
+    strains = np.asarray(strains, dtype=float)
+    n_el = elements.reference_length.shape[0]
+    if strains.shape != (n_el, 6):
+        raise ValueError(f"strains must be ({n_el}, 6) for these elements, got shape "
+                         f"{strains.shape}")
+    L0 = elements.reference_length[:, None]
+    ds = np.concatenate([strains[:, :3] - elements.reference_relative_translation / L0,
+                         strains[:, 3:] - elements.reference_relative_rotation / L0], axis=1)
+    return ds, elements.stretch_shear_stiffness * ds[:, :3], \
+        elements.bend_twist_stiffness * ds[:, 3:]
+
+
 def midpoint_triads(elements: ElementArrays, R) -> np.ndarray:
     """(n_el, 3, 3) float: the midpoint triads La exp(psi / 2) (columns d1, d2, d3) at the
     node rotations R (n_nodes, 3, 3)."""

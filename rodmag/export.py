@@ -76,7 +76,7 @@ def state_mesh(system, x, R, *, load_factor: float = 0.0, rib_kinds=None,
     """
     import meshio  # lazy: a heavy third-party package; import rodmag loads only numpy/scipy/numba
 
-    from .element import element_strains, midpoint_triads
+    from .element import element_strains, midpoint_triads, stress_resultants
 
     if points not in ("reference", "deformed"):
         raise ValueError(f"points must be 'reference' or 'deformed', got {points!r}")
@@ -89,11 +89,7 @@ def state_mesh(system, x, R, *, load_factor: float = 0.0, rib_kinds=None,
                          f"of {X0.shape[0]} nodes")
     rot = log_so3_many(R)
     s = element_strains(el, x, R)
-    L0 = el.reference_length[:, None]
-    ds = np.column_stack([s[:, :3] - el.reference_relative_translation / L0,
-                          s[:, 3:] - el.reference_relative_rotation / L0])
-    n_mat = el.stretch_shear_stiffness * ds[:, :3]
-    m_mat = el.bend_twist_stiffness * ds[:, 3:]
+    ds, n_mat, m_mat = stress_resultants(el, s)
     T = midpoint_triads(el, R)
     T0 = midpoint_triads(el, np.broadcast_to(np.eye(3), R.shape))
     area = np.array([r.section.area for r in net.rods])[el.rod_index]

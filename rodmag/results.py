@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .drawing import draw_network, uniform_field_vector
-from .element import element_strains, midpoint_triads
+from .element import element_strains, midpoint_triads, stress_resultants
 from .export import state_mesh as _state_mesh
 from .export import write_history as _write_history
 from .export import write_vtu as _write_vtu
@@ -167,11 +167,7 @@ class SolveResult:
         m = C_M (kappa - kappa0) (N m: torsion, bending, bending), and ``force``, ``moment``
         the same in global components (rotated by the midpoint triad).
         """
-        el = self.system.elements
-        s = self.element_strains()
-        L0 = el.reference_length[:, None]
-        n = el.stretch_shear_stiffness * (s[:, :3] - el.reference_relative_translation / L0)
-        m = el.bend_twist_stiffness * (s[:, 3:] - el.reference_relative_rotation / L0)
+        _, n, m = stress_resultants(self.system.elements, self.element_strains())
         T = self.midpoint_triads()
         return dict(force_material=n, moment_material=m,
                     force=np.einsum("eij,ej->ei", T, n), moment=np.einsum("eij,ej->ei", T, m))

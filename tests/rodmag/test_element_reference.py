@@ -380,3 +380,41 @@ def test_a_results_element_strains_are_its_states_after_another_evaluation(plana
     S._evaluate(S.initial_state(), 1.0)  # another state evaluated last
     assert S._strains_of is not res.state
     np.testing.assert_array_equal(res.element_strains(), own)
+
+
+@pytest.mark.parametrize("load", ["axial force", "end moment"])
+def test_stress_resultants_of_a_loaded_cantilever_are_its_end_load(load):
+    """Statics: with an end force F along the axis every element carries n = (F, 0, 0);
+    with an end moment M about e_z (the cantilever bends into an arc) every element carries
+    m = (0, 0, M), in material components, whatever the deflection. Both from the solved
+    state (``stress_resultants``), through ``SolveResult.internal_forces`` too."""
+    import rodmag as rm
+    from rodmag.element import stress_resultants
+
+    L, n = 0.02, 12
+    sec = rm.RectSection(width=1e-3, depth=1e-3)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    net = rm.Network()
+    ids = net.add_nodes([[0.0, 0.0, 0.0], [L, 0.0, 0.0]])
+    net.add_rods(ids[:1], ids[1:], section=sec, material=mat, elements=n)
+    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
+    EI = mat.young_modulus * sec.I3
+    F, M = 2e-3, 0.5 * np.pi * EI / L  # the moment bends it by a quarter turn
+    if load == "axial force":
+        net.add_force(ids[1], force=(F, 0.0, 0.0))
+        n_ref, m_ref = [F, 0.0, 0.0], [0.0, 0.0, 0.0]
+    else:
+        net.add_force(ids[1], moment=(0.0, 0.0, M))
+        n_ref, m_ref = [0.0, 0.0, 0.0], [0.0, 0.0, M]
+    res = rm.solve(net, steps=4)
+    assert res.converged
+    ds, nf, mf = stress_resultants(res.system.elements, res.element_strains())
+    np.testing.assert_allclose(nf, np.tile(n_ref, (n, 1)), rtol=0, atol=1e-6 * F)
+    np.testing.assert_allclose(mf, np.tile(m_ref, (n, 1)), rtol=0, atol=1e-6 * M)
+    el = res.system.elements
+    np.testing.assert_allclose(nf, el.stretch_shear_stiffness * ds[:, :3], rtol=1e-15)
+    f = res.internal_forces()
+    np.testing.assert_array_equal(f["force_material"], nf)
+    np.testing.assert_array_equal(f["moment_material"], mf)
+    with pytest.raises(ValueError, match=r"strains must be \(12, 6\)"):
+        stress_resultants(el, res.element_strains()[:5])
