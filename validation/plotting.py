@@ -229,13 +229,8 @@ def plot_lattice_state(solution, width: float, joints, path=None, *,
     u = solution.displacements
     conn = solution.system.elements.connectivity
     n_panels = len(components) + 1
-    # fixed margins (inches) instead of a layout engine: matplotlib's constrained layout
-    # measured every text's extent and took 0.3 s of the S4 figure's 0.8 s
-    w_in, h_in = 4.3 * n_panels, 4.6
-    fig, axes = subplots(1, n_panels, figsize=(w_in, h_in), squeeze=False,
-                         sharex=True, sharey=True)
-    fig.subplots_adjust(left=0.62 / w_in, right=1.0 - 0.95 / w_in, bottom=0.9 / h_in,
-                        top=1.0 - 0.62 / h_in, wspace=0.42)
+    fig, axes = subplots(1, n_panels, figsize=(4.3 * n_panels, 4.6), squeeze=False,
+                         sharex=True, sharey=True, layout="constrained")
     axes = axes[0]
     draw_struts(axes[0], X0, conn, width, joints, label="undeformed struts")
     axes[0].set_title("undeformed")
@@ -259,9 +254,7 @@ def plot_lattice_state(solution, width: float, joints, path=None, *,
         pc = draw_struts(ax, x, conn, width, joints, vals[comp], cmap=cmap,
                          norm=None if norm is None else Normalize(norm.vmin, norm.vmax),
                          label="deformed", gid="deformed")
-        # beside the panel, in its own inset axes (no space taken from the panel)
-        fig.colorbar(pc, cax=ax.inset_axes([1.04, 0.1, 0.045, 0.8]),
-                     label=_component_label(comp))
+        fig.colorbar(pc, ax=ax, shrink=0.8, label=_component_label(comp))
         ax.set_title(f"deformed, u_{comp}" if comp != "magnitude" else "deformed, |u|")
     for ax in axes:
         ax.set_aspect("equal")
@@ -278,8 +271,8 @@ def plot_lattice_state(solution, width: float, joints, path=None, *,
                                  where=(0.04, 1.0 - 0.04))
         del arrow
     if handles:
-        fig.legend(handles, labels, loc="lower center", ncol=min(len(handles), 4),
-                   fontsize=7, frameon=False, bbox_to_anchor=(0.5, 0.01))
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 4),
+                   fontsize=7, frameon=False)
     if title:
         fig.suptitle(title)
     return _finish(fig, path, formats)
