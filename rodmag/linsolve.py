@@ -22,7 +22,9 @@ Backends (chosen automatically, :func:`factorize`):
   (``_ldl_numeric``, up-looking, on the row structure of L found once per pattern by
   ``_ldl_rows``: T. Davis's LDL without the elimination-tree walk in every
   factorisation), kept as the reference and for small patterns whose rows do not come
-  in groups. No pivoting: a pivot
+  in groups. A supernodal factor may write its values into memory lent by the caller
+  (:class:`FactorWorkspace`: the Newton solver lends the element tangents' buffer, whose
+  contents are spent once the tangent is assembled). No pivoting: a pivot
   that vanishes (relative to K's diagonal) or a solve whose backward error stays above
   ``_BACKWARD_TOL`` after one refinement step hands over to SuperLU. The backward error is
   checked unless every pivot is positive and K symmetric (``LDLFactor.solve``: a completed
@@ -89,12 +91,14 @@ _BLOCKED = True
 _MAX_PADDING = 0.25
 _KERNELS = ("supernodal", "blocked", "simplicial")
 
-#: factors of at least this many bytes are allocated after the heap's freed pages were
-#: returned to the operating system (``rodmag._memory.release_freed_memory``: 1-3 ms, and
-#: the pages the next temporaries fault in again). At 100 x 100 the free-free factor (169
+#: factors of at least this many bytes are made (into a fresh array or a workspace's
+#: buffer) after the heap's freed pages were returned to the operating system
+#: (``rodmag._memory.release_freed_memory``: 1-3 ms, and the pages the next temporaries
+#: fault in again). At 100 x 100 the free-free factor (169
 #: MB, the solve's peak) has it, the positions' (77 MB) not: peak RSS 2.03 -> 1.93 GiB, CPU
 #: time of the solve alike (7.6 s against 7.7 s, medians of 3 alternating runs); trimming
-#: before both (64 MiB) gained nothing more at ~0.2 s of page faults
+#: before both (64 MiB) gained nothing more at ~0.2 s of page faults (measured before the
+#: factors shared the element tangents' buffer, ``FactorWorkspace``)
 _TRIM_BYTES = 128 * 2**20
 
 _BACKENDS = ("auto", "superlu")
@@ -681,8 +685,6 @@ def _supernode_assembly(indptr, indices, perm, pinv, sptr, rptr, rows, col2sup, 
     return aptr, asrc, aoff
 
 
-
-
 @nb.njit(cache=True)
 def _sn_numeric(sptr, rptr, rows, xptr, col2sup, aptr, asrc, aoff, data, Lx, D, pivot_tol):
     """Left-looking supernodal LDL^T (no pivoting) of the matrix whose entries data go into
@@ -1098,29 +1100,36 @@ class FactorWorkspace:
     A Newton iteration assembles the tangent from the element matrices, factorises it,
     solves once and drops the factor; the element matrices are not read again before the
     next evaluation overwrites them. Their buffer (``System``: (n_el, m, m) float, 165 MiB
-    for a 100 x 100 lattice) can then hold the factor's values (185 MiB there when
-    allocated apart) instead of a fresh array, which costs the operating system's page
-    faults and zeroing (10 to 12 % of that factorisation, a share that grows with the
-    size) and adds one large array to the solve's peak memory.
+    for a 100 x 100 lattice) can then hold the factor's values (161 MiB there) instead of a
+    fresh array, which costs the operating system's page faults and zeroing (10 to 12 % of
+    that factorisation, a share that grows with the size) and adds one large array to the
+    solve's peak memory.
 
     ``buffer`` (k,) float64, C-contiguous. A factor needing at most k values gets a view of
-    its first entries; a larger one allocates its own. The workspace remembers (weakly) the
-    factor it lent its memory to: :attr:`in_use` is True while that factor lives, and the
-    owner must not write into the buffer then (``System`` raises RuntimeError). It is
-    explicit state: only callers that pass it to :func:`factorize` (the Newton solver)
-    share memory this way.
+    its first entries. A larger one gets a new, larger buffer when the owner gave
+    ``on_take`` (the owner then keeps its own arrays in it: the System's element tangents
+    use the larger buffer from then on), else its own array. ``on_take(buffer)`` is called
+    whenever a factor is about to write into ``buffer``, so the owner forgets what it held
+    there. The workspace remembers (weakly) the factor it lent its memory to: while that
+    factor lives the buffer is not lent again, and before the owner writes into it again it
+    calls :meth:`revoke`, after which that factor's ``solve`` raises RuntimeError (it never
+    solves with overwritten values). It is explicit state: only callers that pass it to
+    :func:`factorize` (the Newton solver) share memory this way.
     """
 
-    __slots__ = ("_buffer", "_user")
+    __slots__ = ("_buffer", "_user", "_on_take")
 
-    def __init__(self, buffer):
+    def __init__(self, buffer, *, on_take=None):
         if not (isinstance(buffer, np.ndarray) and buffer.ndim == 1
                 and buffer.dtype == np.float64 and buffer.flags.c_contiguous):
             raise ValueError("buffer must be a 1D C-contiguous float64 array, got "
                              f"{getattr(buffer, 'shape', None)} "
                              f"{getattr(buffer, 'dtype', type(buffer).__name__)}")
+        if on_take is not None and not callable(on_take):
+            raise TypeError(f"on_take must be callable or None, got {on_take!r}")
         self._buffer = buffer
         self._user = None
+        self._on_take = on_take
 
     @property
     def size(self) -> int:
@@ -1132,10 +1141,25 @@ class FactorWorkspace:
         """True while a factor whose values live in the buffer is alive."""
         return self._user is not None and self._user() is not None
 
+    def revoke(self) -> None:
+        """Take the buffer back: the factor holding its values there (if alive) can no
+        longer solve (its ``solve`` raises RuntimeError)."""
+        factor = None if self._user is None else self._user()
+        if factor is not None:
+            factor._L = None
+        self._user = None
+
     def _take(self, n: int):
-        """The buffer's first n values, or None (too small, or still in use)."""
-        if n > self._buffer.size or self.in_use:
+        """n values for a factor (a view of the buffer's first n), or None (the buffer is
+        in use, or too small and may not grow)."""
+        if self.in_use:
             return None
+        if n > self._buffer.size:
+            if self._on_take is None:
+                return None
+            self._buffer = np.empty(n)  # the owner moves into it (on_take)
+        if self._on_take is not None:
+            self._on_take(self._buffer)
         return self._buffer[:n]
 
     def _lend(self, factor) -> None:
@@ -1201,6 +1225,10 @@ class LDLFactor:
 
     def _apply1(self, b, out):
         """out (n,) = L^-T D^-1 L^-1 b for b (n,) contiguous float (out is not b)."""
+        if self._L is None:
+            raise RuntimeError("this factor's values were overwritten: the FactorWorkspace "
+                               "that held them was taken back (FactorWorkspace.revoke, e.g. "
+                               "by a System evaluating its elements again); factorise again")
         sym = self._sym
         if self.kernel == "blocked":
             sym.block.solve(self._L, self.D, b, out)

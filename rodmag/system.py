@@ -377,7 +377,10 @@ class System:
         #: or 6 in a planar model); the solver's element tangents hold only these
         self._ke_dofs = self.pattern.local_dofs
         m = self._ke_dofs.size
-        self._ke = np.empty((conn.shape[0], m, m))
+        #: the element tangents' storage (flat): _ke is a view of its first n_el m^2 values;
+        #: the Newton solver's factors write into it too (``_tangent_workspace``)
+        self._ke_store = np.empty(conn.shape[0] * m * m)
+        self._ke = self._ke_store.reshape(conn.shape[0], m, m)
         self._ke_full = self._ke if m == 12 else None  # (n_el, 12, 12) for element_terms
         self._last_ke = None  # (ke, ke_dofs) of the last evaluation, while ke holds them
         self._last_state = None
@@ -626,7 +629,8 @@ class System:
     def element_terms(self, state: State, lam: float):
         """Element residuals (n_el, 12) N / N m, tangents (n_el, 12, 12), energies (n_el, 2) J.
 
-        The three arrays are the System's own buffers, overwritten by the next call.
+        The three arrays are the System's own buffers, overwritten by the next call (and the
+        tangents, in a 3D model, by a Newton solve's factorisations).
         Energies are [elastic, magnetic] per element.
         """
         return self._element_terms(state, lam, full=True)
@@ -639,17 +643,19 @@ class System:
         the residuals are then (n_el, 6) on the local DOFs ``PLANAR_LOCAL_DOFS`` (their
         global DOFs in ``_fe_dofs``, as after every call)."""
         parallel = self._fe.shape[0] >= PARALLEL_MIN_ELEMENTS
-        self._claim_tangent_buffer()
         self._strains_of = None  # until the kernel below has filled _strains
         if not full and (self._planar if planar is None else planar and self._planar):
             fe, ke, ke_dofs, fe_dofs = (self._fe_planar, self._ke, self._ke_dofs,
                                         self._edofs_planar)
+            self._claim_tangent_buffer()
             evaluate_planar(self.elements, state.x, state.R, self._uniform_field[0], lam, fe,
                             ke, self._energy, self._strains, parallel=parallel)
         else:
             if full and self._ke_full is None:
                 self._ke_full = np.empty((self._fe.shape[0], 12, 12))
             ke, ke_dofs = (self._ke_full, None) if full else (self._ke, self._ke_dofs)
+            if ke is self._ke:
+                self._claim_tangent_buffer()
             fe, fe_dofs = self._fe, self.edofs
             B, dB, d2B = self._field_rows(state)
             evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, fe, ke,
@@ -666,23 +672,35 @@ class System:
         return fe, ke, self._energy
 
     def _tangent_workspace(self) -> FactorWorkspace:
-        """The element tangents' buffer ``_ke`` as a :class:`rodmag.linsolve.FactorWorkspace`
-        for the next factorisation (the Newton solver's, once the tangent is assembled).
+        """The element tangents' storage as a :class:`rodmag.linsolve.FactorWorkspace`, for
+        the factorisations of a tangent already assembled (the Newton solver's).
 
-        The element tangents it holds are given up: :meth:`last_tangent` evaluates them
-        again. While a factor lent the buffer lives, evaluating elements raises
-        RuntimeError (``_claim_tangent_buffer``)."""
+        When a factor takes it (``_tangent_taken``) the element tangents it held are given
+        up (:meth:`last_tangent` evaluates them again), and a factor larger than the storage
+        gets a larger one, which the element tangents use from then on. The next evaluation
+        takes the storage back (``_claim_tangent_buffer``): a factor still holding its
+        values there then raises RuntimeError if asked to solve."""
         if self._workspace is None:
-            self._workspace = FactorWorkspace(self._ke.reshape(-1))
-        self._last_ke = None
+            self._workspace = FactorWorkspace(self._ke_store, on_take=self._tangent_taken)
         return self._workspace
 
+    def _tangent_taken(self, store: np.ndarray) -> None:
+        """A factor is about to write into ``store``: forget the tangents held there, and
+        move the element tangents into ``store`` if it is a new, larger one."""
+        old = self._ke
+        if store is not self._ke_store:
+            self._ke_store = store
+            self._ke = store[:old.size].reshape(old.shape)
+            if self._ke_full is old:
+                self._ke_full = self._ke
+        if self._last_ke is not None and self._last_ke[0] is old:
+            self._last_ke = None
+
     def _claim_tangent_buffer(self) -> None:
-        """Before ``_ke`` is written: no factor may still hold its values there."""
-        if self._workspace is not None and self._workspace.in_use:
-            raise RuntimeError("the element tangents' buffer still holds the values of a "
-                               "live factorisation (System._tangent_workspace); drop that "
-                               "factor before evaluating the elements again")
+        """Before the element tangents' storage is written: a factor still holding its
+        values there can no longer solve (``FactorWorkspace.revoke``)."""
+        if self._workspace is not None:
+            self._workspace.revoke()
 
     def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
         """r - lam F in place (F the dead nodal loads; nothing to do without loads)."""
@@ -712,8 +730,9 @@ class System:
             # the position Hessians go into the element tangents' buffer (already resident;
             # n_el x 16 of its n_el x 36 values), whose tangents this gives up
             self._claim_tangent_buffer()
-            self._last_ke = None
-            fp, kp = np.empty((n_el, 4)), self._ke.reshape(-1)[:16 * n_el].reshape(n_el, 4, 4)
+            if self._last_ke is not None and self._last_ke[0] is self._ke:
+                self._last_ke = None
+            fp, kp = np.empty((n_el, 4)), self._ke_store[:16 * n_el].reshape(n_el, 4, 4)
             evaluate_planar_positions(self.elements, state.x, state.R,
                                       self._uniform_field[0], lam, fp, kp, parallel=parallel)
             edofs, local = self._edofs_planar_pos, PLANAR_POSITION_DOFS

@@ -76,7 +76,11 @@ def _evaluated_frame():
     return S, st
 
 
-def test_a_lent_buffer_is_not_overwritten_while_its_factor_lives(supernodal_everywhere):
+def test_evaluating_again_revokes_a_factor_that_still_holds_the_buffer(
+        supernodal_everywhere):
+    """A factor kept past its Newton iteration (say by a traceback held after an
+    interrupt) never blocks the System: the next evaluation takes the buffer back, and the
+    factor then refuses to solve instead of solving with overwritten values."""
     S, st = _evaluated_frame()
     _, K, _, _ = S._evaluate(st, 0.7)[:4]
     K0 = S.last_tangent().toarray()
@@ -85,34 +89,97 @@ def test_a_lent_buffer_is_not_overwritten_while_its_factor_lives(supernodal_ever
     assert f.supernodal and np.shares_memory(f._L, S._ke)
     b = np.linspace(-1.0, 1.0, K.shape[0])
     x = f.solve(b)
-    with pytest.raises(RuntimeError, match="live factorisation"):
-        S._evaluate(st, 0.7)
-    with pytest.raises(RuntimeError, match="live factorisation"):
-        S.position_terms(st, 0.7)
-    with pytest.raises(RuntimeError, match="live factorisation"):
-        S.last_tangent()  # it would evaluate the elements into the lent buffer
-    np.testing.assert_array_equal(f.solve(b), x)  # the factor is intact
-    del f
-    gc.collect()
+    g = linsolve.factorize(K, workspace=S._tangent_workspace())  # f holds it: g's own
+    assert not np.shares_memory(g._L, S._ke)
     # the tangents the buffer held were given up: last_tangent evaluates them again
     np.testing.assert_array_equal(S.last_tangent().toarray(), K0)
+    with pytest.raises(RuntimeError, match="values were overwritten"):
+        f.solve(b)
+    np.testing.assert_array_equal(g.solve(b), x)  # a factor of its own is untouched
+    del f
+    gc.collect()
+    h = linsolve.factorize(K, workspace=S._tangent_workspace())
+    assert np.shares_memory(h._L, S._ke)
+    np.testing.assert_array_equal(h.solve(b), x)
+    S.position_terms(st, 0.7)  # the planar position Hessians take the buffer back too
+    with pytest.raises(RuntimeError, match="values were overwritten"):
+        h.solve(b)
 
 
-def test_planar_position_hessians_in_the_buffer_assemble_as_fresh_arrays(monkeypatch):
+def test_last_tangent_is_the_last_evaluations_after_position_terms_and_lending(
+        supernodal_everywhere):
     S, st = _evaluated_frame()
-    assert S.planar
-    r, Kp = S.position_terms(st, 0.7)
-    # a buffer of other, uninitialised memory: what it held before must not matter
-    monkeypatch.setattr(S, "_ke", np.full(S._ke.shape, np.nan))
-    r2, Kp2 = S.position_terms(st, 0.7)
-    np.testing.assert_array_equal(r, r2)
-    np.testing.assert_array_equal(Kp.toarray(), Kp2.toarray())
-    # and Kp is the position block of the full tangent (the 3D element kernel)
-    _, K, _, _ = S.evaluate(st, 0.7)
-    _, pos_map = S.position_pattern
-    g = np.flatnonzero(pos_map >= 0)
-    pi, fi = pos_map[g], S.free_map[g]
-    assert pi.size == Kp.shape[0] and np.all(fi >= 0)
-    block = K.toarray()[np.ix_(fi, fi)]
-    np.testing.assert_allclose(Kp.toarray()[np.ix_(pi, pi)], block, rtol=0,
-                               atol=1e-10 * np.abs(block).max())
+    _, K, _, _ = S._evaluate(st, 0.7)[:4]
+    S.position_terms(st, 0.3)  # its Hessians overwrite the element tangents
+    np.testing.assert_array_equal(S.last_tangent().toarray(), K.toarray())
+    # element_terms(full=True) of a planar model keeps its 12 x 12 tangents apart: they
+    # survive a factor in the buffer, and last_tangent assembles them as they were
+    _, ke_full, _ = S.element_terms(st, 0.7)
+    K_full = S.last_tangent().toarray()
+    f = linsolve.factorize(K, workspace=S._tangent_workspace())
+    assert np.shares_memory(f._L, S._ke) and not np.shares_memory(ke_full, S._ke)
+    np.testing.assert_array_equal(S.last_tangent().toarray(), K_full)
+
+
+def test_a_3d_models_full_tangents_are_evaluated_again_with_their_flags(
+        supernodal_everywhere):
+    c, field = magnetic_cantilever(10.0, 12, planar=False)
+    S = System(c.network, field)
+    st = S.apply(S.initial_state(), S.expand(1e-3 * np.random.default_rng(5).normal(
+        size=S.n_free)))
+    _, ke, _ = S.element_terms(st, 0.9)
+    assert ke is S._ke  # 12 local DOFs: the full tangents are the solver's
+    K_full = S.last_tangent().toarray()
+    f = linsolve.factorize(S.last_tangent(), workspace=S._tangent_workspace())
+    assert np.shares_memory(f._L, S._ke)
+    del f
+    gc.collect()
+    np.testing.assert_array_equal(S.last_tangent().toarray(), K_full)
+
+
+def _grid_of_single_element_rods(k):
+    """k x k nodes joined to their grid neighbours by one-element rods, planar: few element
+    tangents, a factor with much fill."""
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    sec = rm.Section(area=4e-6, I2=1e-12, I3=2e-12, J=2e-12)
+    net = rm.Network()
+    h = 0.01
+    ids = net.add_nodes([[i * h, j * h, 0.0] for j in range(k) for i in range(k)])
+    for j in range(k):
+        for i in range(k):
+            a = ids[j * k + i]
+            if i + 1 < k:
+                net.add_rod(a, ids[j * k + i + 1], section=sec, material=mat, elements=1,
+                            magnetization=[2e5, 0.0, 0.0])
+            if j + 1 < k:
+                net.add_rod(a, ids[(j + 1) * k + i], section=sec, material=mat, elements=1)
+    net.fix(ids[0])
+    net.fix(ids[k - 1], "y")
+    for n in range(net.n_nodes):
+        net.fix(n, "z", "rx", "ry")
+    return net
+
+
+def test_a_factor_larger_than_the_buffer_moves_the_tangents_into_a_larger_one(
+        supernodal_everywhere):
+    net = _grid_of_single_element_rods(14)
+    field = rm.UniformField([0.0, 0.01, 0.0])
+    S = System(net, field)
+    st = S.apply(S.initial_state(), S.expand(1e-4 * np.random.default_rng(3).normal(
+        size=S.n_free)))
+    _, K, _, _ = S._evaluate(st, 0.7)[:4]
+    ref = linsolve.factorize(K)  # its own values
+    old, n_ke = S._ke_store, S._ke.size
+    assert ref._L.size > n_ke == old.size  # the case: more factor values than tangents
+    f = linsolve.factorize(K, workspace=S._tangent_workspace())
+    assert S._ke_store is not old and S._ke_store.size == ref._L.size
+    assert np.shares_memory(f._L, S._ke_store) and np.shares_memory(S._ke, S._ke_store)
+    assert S._ke.shape == (S.elements.connectivity.shape[0], 6, 6)
+    np.testing.assert_array_equal(f._L, ref._L)
+    del f
+    gc.collect()
+    _, K2, _, _ = S._evaluate(st, 0.7)[:4]  # the tangents, now in the larger storage
+    np.testing.assert_array_equal(K2.toarray(), K.toarray())
+    # a Newton solve moves its tangents into the larger storage alike
+    res = rm.solve(net, field)
+    assert res.converged and res.system._ke_store.size > res.system._ke.size

@@ -367,6 +367,20 @@ def test_a_workspace_holds_the_values_of_one_live_factor_at_a_time(monkeypatch):
     small = ls.FactorWorkspace(np.empty(n - 1))  # too small: a fresh array
     f = ls.factorize(K, workspace=small)
     assert not np.shares_memory(f._L, small._buffer) and not small.in_use
+    # with an owner's hook it grows instead, and tells the owner before every factor
+    seen = []
+    grows = ls.FactorWorkspace(np.empty(n - 1), on_take=seen.append)
+    f = ls.factorize(K, workspace=grows)
+    assert grows.size == n and len(seen) == 1 and np.shares_memory(f._L, seen[0])
+    np.testing.assert_array_equal(f._L, ref._L)
+    grows.revoke()  # the owner takes it back: f refuses to solve
+    with pytest.raises(RuntimeError, match="values were overwritten"):
+        f.solve(b)
+    assert not grows.in_use
+    g = ls.factorize(K, workspace=grows)
+    assert len(seen) == 2 and seen[1] is seen[0] and np.shares_memory(g._L, seen[0])
+    with pytest.raises(TypeError, match="on_take"):
+        ls.FactorWorkspace(np.empty(3), on_take=3)
 
 
 @pytest.mark.parametrize("bad", [np.empty((3, 3)), np.empty(4, np.float32),
