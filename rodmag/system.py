@@ -34,6 +34,7 @@ forces the 3D kernel everywhere.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numba as nb
@@ -681,7 +682,16 @@ class System:
         takes the storage back (``_claim_tangent_buffer``): a factor still holding its
         values there then raises RuntimeError if asked to solve."""
         if self._workspace is None:
-            self._workspace = FactorWorkspace(self._ke_store, on_take=self._tangent_taken)
+            # the hook holds the System weakly: a cycle would keep a dropped System (and its
+            # GiB of arrays at 100 x 100) alive until the cyclic garbage collector ran
+            ref = weakref.ref(self)
+
+            def taken(store):
+                owner = ref()
+                if owner is not None:
+                    owner._tangent_taken(store)
+
+            self._workspace = FactorWorkspace(self._ke_store, on_take=taken)
         return self._workspace
 
     def _tangent_taken(self, store: np.ndarray) -> None:

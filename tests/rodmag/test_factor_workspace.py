@@ -183,3 +183,23 @@ def test_a_factor_larger_than_the_buffer_moves_the_tangents_into_a_larger_one(
     # a Newton solve moves its tangents into the larger storage alike
     res = rm.solve(net, field)
     assert res.converged and res.system._ke_store.size > res.system._ke.size
+
+
+def test_a_system_with_a_workspace_is_freed_when_dropped(supernodal_everywhere):
+    """No reference cycle through the workspace's hook: a dropped System goes at once, not
+    at the next run of the cyclic garbage collector (a second solve of a 100 x 100 array
+    would otherwise run beside the first one's arrays)."""
+    import weakref
+
+    S, st = _evaluated_frame()
+    _, K, _, _ = S._evaluate(st, 0.7)[:4]
+    f = linsolve.factorize(K, workspace=S._tangent_workspace())
+    assert np.shares_memory(f._L, S._ke)
+    del f, K
+    ref = weakref.ref(S)
+    gc.disable()
+    try:
+        del S
+        assert ref() is None
+    finally:
+        gc.enable()
