@@ -318,6 +318,20 @@ def test_relative_motion_many_is_the_kernels_bit_for_bit(angle):
     np.testing.assert_array_equal(reference_strains(conn, x, Da, Da @ rel), np.c_[rho, psi])
 
 
+def _clamped_rod(L, n):
+    """A straight rod along x of length L m in n elements, clamped at x = 0: (network,
+    [clamped node, free end node])."""
+    import rodmag as rm
+
+    sec = rm.RectSection(width=1e-3, depth=1e-3)
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    net = rm.Network()
+    ids = net.add_nodes([[0.0, 0.0, 0.0], [L, 0.0, 0.0]])
+    net.add_rods(ids[:1], ids[1:], section=sec, material=mat, elements=n)
+    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
+    return net, ids
+
+
 def test_element_strains_and_midpoint_triads_of_a_rotated_straight_rod():
     """A straight rod rotated rigidly keeps zero curvature and unit stretch (element_strains),
     and its midpoint triads are the rotated reference triads (midpoint_triads); a uniformly
@@ -326,12 +340,7 @@ def test_element_strains_and_midpoint_triads_of_a_rotated_straight_rod():
     import rodmag as rm
 
     L, n, kappa = 0.02, 8, 30.0
-    sec = rm.RectSection(width=1e-3, depth=1e-3)
-    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
-    net = rm.Network()
-    ids = net.add_nodes([[0.0, 0.0, 0.0], [L, 0.0, 0.0]])
-    net.add_rods(ids[:1], ids[1:], section=sec, material=mat, elements=n)
-    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
+    net, _ = _clamped_rod(L, n)
     S = rm.System(net)
     X = S.X0
     Q = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
@@ -392,13 +401,9 @@ def test_stress_resultants_of_a_loaded_cantilever_are_its_end_load(load):
     from rodmag.element import stress_resultants
 
     L, n = 0.02, 12
-    sec = rm.RectSection(width=1e-3, depth=1e-3)
-    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
-    net = rm.Network()
-    ids = net.add_nodes([[0.0, 0.0, 0.0], [L, 0.0, 0.0]])
-    net.add_rods(ids[:1], ids[1:], section=sec, material=mat, elements=n)
-    net.fix(ids[0], "x", "y", "z", "rx", "ry", "rz")
-    EI = mat.young_modulus * sec.I3
+    net, ids = _clamped_rod(L, n)
+    rod = net.rods[0]
+    EI = rod.material.young_modulus * rod.section.I3
     F, M = 2e-3, 0.5 * np.pi * EI / L  # the moment bends it by a quarter turn
     if load == "axial force":
         net.add_force(ids[1], force=(F, 0.0, 0.0))

@@ -18,6 +18,7 @@ from rodmag import assembly, linsolve
 from rodmag.system import System
 
 from .conftest import magnetic_cantilever
+from .test_system_checks import _planar_frame
 
 
 @pytest.fixture
@@ -61,16 +62,8 @@ def test_the_newton_factors_share_the_tangent_buffer_bit_for_bit(
 
 
 def _evaluated_frame():
-    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
-    sec = rm.Section(area=4e-6, I2=1e-12, I3=2e-12, J=2e-12)
-    net = rm.Network()
-    n0, n1, n2 = net.add_nodes([[0.0, 0.0, 0.0], [0.01, 0.002, 0.0], [0.012, 0.012, 0.0]])
-    net.add_rod(n0, n1, section=sec, material=mat, elements=4, magnetization=[2e5, 1e5, 0.0])
-    net.add_rod(n1, n2, section=sec, material=mat, elements=3, magnetization=[0.0, 3e5, 0.0])
-    net.fix(n0)
-    for n in range(net.n_nodes):
-        net.fix(n, "z", "rx", "ry")
-    S = System(net, rm.UniformField([0.01, 0.03, 0.0]))
+    """The planar frame of ``test_system_checks`` and a state near its reference."""
+    S = _planar_frame()
     st = S.apply(S.initial_state(), S.expand(1e-3 * np.random.default_rng(2).normal(
         size=S.n_free)))
     return S, st
