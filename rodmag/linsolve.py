@@ -59,8 +59,8 @@ import scipy.sparse.linalg as spla
 from ._blockldl import BlockAnalysis
 from ._memory import release_freed_memory
 
-__all__ = ["factorize", "FactorWorkspace", "tangent_inertia", "lowest_eigenvalue",
-           "negative_pivots", "set_backend", "backend"]
+__all__ = ["factorize", "FactorWorkspace", "RevokedFactorError", "tangent_inertia",
+           "lowest_eigenvalue", "negative_pivots", "set_backend", "backend"]
 
 #: Tangents up to this size are analysed with dense eigenvalue routines.
 _DENSE_MAX = 3000
@@ -1094,6 +1094,12 @@ def _backward_ok(K, Knorm: float, x, b, r):
     return bool(err <= _BACKWARD_TOL * (Knorm * xmax + bn))
 
 
+class RevokedFactorError(RuntimeError):
+    """A factor asked to solve after its values' memory was taken back by its owner
+    (:meth:`FactorWorkspace.revoke`). A RuntimeError apart from a singular factor's, which
+    callers catching RuntimeError must let through."""
+
+
 class FactorWorkspace:
     """Memory, owned elsewhere, that a supernodal factor writes its values into.
 
@@ -1112,9 +1118,10 @@ class FactorWorkspace:
     whenever a factor is about to write into ``buffer``, so the owner forgets what it held
     there. The workspace remembers (weakly) the factor it lent its memory to: while that
     factor lives the buffer is not lent again, and before the owner writes into it again it
-    calls :meth:`revoke`, after which that factor's ``solve`` raises RuntimeError (it never
-    solves with overwritten values). It is explicit state: only callers that pass it to
-    :func:`factorize` (the Newton solver) share memory this way.
+    calls :meth:`revoke`, after which that factor's ``solve`` raises
+    :class:`RevokedFactorError` (it never solves with overwritten values). It is explicit
+    state: only callers that pass it to :func:`factorize` (the Newton solver) share memory
+    this way.
     """
 
     __slots__ = ("_buffer", "_user", "_on_take")
@@ -1143,7 +1150,7 @@ class FactorWorkspace:
 
     def revoke(self) -> None:
         """Take the buffer back: the factor holding its values there (if alive) can no
-        longer solve (its ``solve`` raises RuntimeError)."""
+        longer solve (its ``solve`` raises :class:`RevokedFactorError`)."""
         factor = None if self._user is None else self._user()
         if factor is not None:
             factor._L = None
@@ -1226,7 +1233,7 @@ class LDLFactor:
     def _apply1(self, b, out):
         """out (n,) = L^-T D^-1 L^-1 b for b (n,) contiguous float (out is not b)."""
         if self._L is None:
-            raise RuntimeError("this factor's values were overwritten: the FactorWorkspace "
+            raise RevokedFactorError("this factor's values were overwritten: the FactorWorkspace "
                                "that held them was taken back (FactorWorkspace.revoke, e.g. "
                                "by a System evaluating its elements again); factorise again")
         sym = self._sym

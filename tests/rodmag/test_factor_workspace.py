@@ -1,11 +1,13 @@
-"""The Newton solver's factors write their values into the element tangents' buffer
+"""The Newton solver's factors write their values into the element tangents' storage
 (``System._tangent_workspace``, ``rodmag.linsolve.FactorWorkspace``).
 
 Checked: the solve is bit for bit the one with factors of their own, and both the tangent's
-and the position relaxation's factors did use the buffer; evaluating the elements while a
-lent factor lives raises; ``last_tangent`` after the buffer was lent evaluates again and
-gives the tangent it gave before; the planar position Hessians written into the buffer
-assemble the same matrix as fresh arrays.
+and the position relaxation's factors used the storage; evaluating the elements again (planar
+and 3D) or the planar position terms revoke a factor still holding values there, whose solve
+then raises; ``last_tangent`` after the storage was lent evaluates again with the last call's
+flags and gives the tangent it gave before; a factor larger than the tangents grows the
+storage (planar and 3D); the planar position Hessians written into it do not depend on what
+it held; a dropped System is freed at once.
 """
 
 import gc
@@ -111,7 +113,16 @@ def test_last_tangent_is_the_last_evaluations_after_position_terms_and_lending(
     K_full = S.last_tangent().toarray()
     f = linsolve.factorize(K, workspace=S._tangent_workspace())
     assert np.shares_memory(f._L, S._ke) and not np.shares_memory(ke_full, S._ke)
+    assert S._last_ke is not None  # the tangents held apart are kept
     np.testing.assert_array_equal(S.last_tangent().toarray(), K_full)
+    del f
+    gc.collect()
+    # the 3D kernel's tangent (evaluate), then a factor in the storage: last_tangent
+    # evaluates again with the 3D kernel, not the planar one (they differ in rounding)
+    _, K3, _, _ = S.evaluate(st, 0.7)
+    f = linsolve.factorize(K3, workspace=S._tangent_workspace())
+    assert np.shares_memory(f._L, S._ke) and S._last_ke is None
+    np.testing.assert_array_equal(S.last_tangent().toarray(), K3.toarray())
 
 
 def test_a_3d_models_full_tangents_are_evaluated_again_with_their_flags(
@@ -128,6 +139,17 @@ def test_a_3d_models_full_tangents_are_evaluated_again_with_their_flags(
     del f
     gc.collect()
     np.testing.assert_array_equal(S.last_tangent().toarray(), K_full)
+    # a factor kept past the next evaluation of a 3D model is revoked too (this one is
+    # positive definite: its solves are not checked, so stale values would go unnoticed)
+    _, K0, _, _ = S._evaluate(S.initial_state(), 0.0)[:4]
+    f = linsolve.factorize(K0, workspace=S._tangent_workspace())
+    assert f.positive_definite and np.shares_memory(f._L, S._ke)
+    b = np.ones(K0.shape[0])
+    x = f.solve(b)
+    S._evaluate(st, 0.9)
+    with pytest.raises(linsolve.RevokedFactorError, match="values were overwritten"):
+        f.solve(b)
+    np.testing.assert_allclose(linsolve.factorize(K0).solve(b), x, rtol=1e-12)
 
 
 def _grid_of_single_element_rods(k):
@@ -196,3 +218,60 @@ def test_a_system_with_a_workspace_is_freed_when_dropped(supernodal_everywhere):
         assert ref() is None
     finally:
         gc.enable()
+
+
+def test_planar_position_hessians_do_not_depend_on_what_the_storage_held():
+    S, st = _evaluated_frame()
+    assert S.planar
+    r, Kp = S.position_terms(st, 0.7)
+    S._ke_store[:] = np.nan  # what the storage held must not matter
+    r2, Kp2 = S.position_terms(st, 0.7)
+    np.testing.assert_array_equal(r, r2)
+    np.testing.assert_array_equal(Kp.toarray(), Kp2.toarray())
+    # and Kp is the position block of the full tangent (the 3D element kernel)
+    _, K, _, _ = S.evaluate(st, 0.7)
+    _, pos_map = S.position_pattern
+    g = np.flatnonzero(pos_map >= 0)
+    pi, fi = pos_map[g], S.free_map[g]
+    assert pi.size == Kp.shape[0] and np.all(fi >= 0)
+    block = K.toarray()[np.ix_(fi, fi)]
+    np.testing.assert_allclose(Kp.toarray()[np.ix_(pi, pi)], block, rtol=0,
+                               atol=1e-10 * np.abs(block).max())
+
+
+def test_a_3d_factor_larger_than_the_tangents_grows_the_storage(supernodal_everywhere):
+    """A cube of nodes joined by one-element rods: in 3D the full tangents are the solver's
+    (``_ke_full is _ke``), and both move into the larger storage."""
+    mat = rm.Material(shear_modulus=3e5, bulk_modulus=3e8)
+    sec = rm.Section(area=4e-6, I2=1e-12, I3=2e-12, J=2e-12)
+    net = rm.Network()
+    k, h = 6, 0.01
+    idx = {}
+    for z in range(k):
+        for y in range(k):
+            for x in range(k):
+                idx[x, y, z] = net.add_nodes([[x * h, y * h, z * h]])[0]
+    for (x, y, z), a in idx.items():
+        for d in ((1, 0, 0), (0, 1, 0), (0, 0, 1)):
+            b = idx.get((x + d[0], y + d[1], z + d[2]))
+            if b is not None:  # vertical rods take e_x as their normal
+                net.add_rod(a, b, section=sec, material=mat, elements=1,
+                            **({"normal": [1.0, 0.0, 0.0]} if d[2] else {}))
+    net.fix(idx[0, 0, 0])
+    S = System(net)
+    assert S._ke_full is S._ke
+    st = S.apply(S.initial_state(), S.expand(1e-5 * np.random.default_rng(7).normal(
+        size=S.n_free)))
+    _, K, _, _ = S._evaluate(st, 1.0)[:4]
+    ref = linsolve.factorize(K)
+    old = S._ke_store
+    assert ref._L.size > old.size  # the case
+    f = linsolve.factorize(K, workspace=S._tangent_workspace())
+    assert S._ke_store is not old and np.shares_memory(f._L, S._ke_store)
+    assert S._ke_full is S._ke and np.shares_memory(S._ke, S._ke_store)
+    np.testing.assert_array_equal(f._L, ref._L)
+    del f
+    gc.collect()
+    _, ke, _ = S.element_terms(st, 1.0)
+    assert ke is S._ke
+    np.testing.assert_array_equal(S.last_tangent().toarray(), K.toarray())
