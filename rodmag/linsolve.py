@@ -94,11 +94,11 @@ _KERNELS = ("supernodal", "blocked", "simplicial")
 #: factors of at least this many bytes are made (into a fresh array or a workspace's
 #: buffer) after the heap's freed pages were returned to the operating system
 #: (``rodmag._memory.release_freed_memory``: 1-3 ms, and the pages the next temporaries
-#: fault in again). At 100 x 100 the free-free factor (169
-#: MB, the solve's peak) has it, the positions' (77 MB) not: peak RSS 2.03 -> 1.93 GiB, CPU
-#: time of the solve alike (7.6 s against 7.7 s, medians of 3 alternating runs); trimming
-#: before both (64 MiB) gained nothing more at ~0.2 s of page faults (measured before the
-#: factors shared the element tangents' buffer, ``FactorWorkspace``)
+#: fault in again). At 100 x 100 the free-free factor (169 MB, the solve's peak) has it,
+#: the positions' (77 MB) not: peak RSS 2.03 -> 1.93 GiB, CPU time of the solve alike (7.6
+#: s against 7.7 s, medians of 3 alternating runs); trimming before both (64 MiB) gained
+#: nothing more at ~0.2 s of page faults (measured before the factors shared the element
+#: tangents' buffer, ``FactorWorkspace``)
 _TRIM_BYTES = 128 * 2**20
 
 _BACKENDS = ("auto", "superlu")
@@ -1094,10 +1094,11 @@ def _backward_ok(K, Knorm: float, x, b, r):
     return bool(err <= _BACKWARD_TOL * (Knorm * xmax + bn))
 
 
-class RevokedFactorError(RuntimeError):
+class RevokedFactorError(ReferenceError):
     """A factor asked to solve after its values' memory was taken back by its owner
-    (:meth:`FactorWorkspace.revoke`). A RuntimeError apart from a singular factor's, which
-    callers catching RuntimeError must let through."""
+    (:meth:`FactorWorkspace.revoke`): a use after release, like a dead weak proxy's
+    ReferenceError, and not a RuntimeError, so the callers that read a RuntimeError as a
+    singular tangent never mistake it for one."""
 
 
 class FactorWorkspace:
@@ -1233,9 +1234,10 @@ class LDLFactor:
     def _apply1(self, b, out):
         """out (n,) = L^-T D^-1 L^-1 b for b (n,) contiguous float (out is not b)."""
         if self._L is None:
-            raise RevokedFactorError("this factor's values were overwritten: the FactorWorkspace "
-                               "that held them was taken back (FactorWorkspace.revoke, e.g. "
-                               "by a System evaluating its elements again); factorise again")
+            raise RevokedFactorError("this factor's values were overwritten: the "
+                                     "FactorWorkspace that held them was taken back "
+                                     "(FactorWorkspace.revoke, e.g. by a System evaluating "
+                                     "its elements again); factorise again")
         sym = self._sym
         if self.kernel == "blocked":
             sym.block.solve(self._L, self.D, b, out)
@@ -1349,12 +1351,13 @@ def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None,
         return None if bad >= 0 else LDLFactor(K, sym, L, D, kernel)
     dmax = float(np.abs(data[sym.diag_pos]).max()) if sym.diag_pos.size else 0.0
     D = np.empty(n)
+    borrowed = False  # the values live in the workspace's buffer
     if kernel == "supernodal":
         sym.supernodes()
-        # memory already in use (``FactorWorkspace``): no page faults or zeroing of a fresh
-        # allocation, and one large array fewer at the solve's peak
         if 8 * sym.nnz_Lx >= _TRIM_BYTES:  # the solve's peak comes: first return the
             release_freed_memory()  # heap's freed pages (``rodmag._memory``)
+        # memory already in use (``FactorWorkspace``): no page faults or zeroing of a fresh
+        # allocation, and one large array fewer at the solve's peak
         Lx = None if workspace is None else workspace._take(sym.nnz_Lx)
         borrowed = Lx is not None
         if Lx is None:
@@ -1375,7 +1378,7 @@ def _ldl(K, supernodal: bool | None = None, *, kernel: str | None = None,
     if bad >= 0:
         return None
     f = LDLFactor(K, sym, L, D, kernel)
-    if kernel == "supernodal" and borrowed:
+    if borrowed:
         workspace._lend(f)
     return f
 

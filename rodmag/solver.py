@@ -71,7 +71,7 @@ from ._memory import BYTES_PER_INCREMENT, check_memory
 from .assembly import scatter_vector
 from .element import element_strains
 from .fields import Field
-from .linsolve import RevokedFactorError, factorize, negative_pivots
+from .linsolve import factorize, negative_pivots
 from .network import Network
 from .results import SolveResult, StepRecord
 from .system import State, System
@@ -177,8 +177,6 @@ def _relax_positions(system: System, state: State, lam: float) -> State:
         # Hessians now assembled into K (``System._tangent_workspace``); the factor is
         # dropped here, before the next evaluation writes there again
         dx = -factorize(K, workspace=system._tangent_workspace()).solve(r_pos)
-    except RevokedFactorError:  # a bug, not a singular tangent
-        raise
     except RuntimeError:
         return state
     if not np.all(np.isfinite(dx)):
@@ -297,10 +295,7 @@ def newton(system: System, state: State, lam: float, options: SolverOptions,
             # the factor is dropped below, before the next evaluation writes there again
             lu = factorize(K, system.symmetric_tangent, workspace=system._tangent_workspace())
             dq_free = -lu.solve(r)
-        except RevokedFactorError:  # a bug, not a singular tangent
-            raise
         except RuntimeError as exc:  # singular factor
-            lu = None
             return outcome(state, False, it, f"tangent is singular ({exc})")
         if system.symmetric_tangent:
             p = negative_pivots(lu)

@@ -348,8 +348,6 @@ class System:
         self.moment_tangent = self._moment_tangent()
         #: False when ``moment_tangent`` makes the tangent non-symmetric
         self.symmetric_tangent = self.moment_tangent is None
-        self._last_lam = 0.0
-        self._last_x = self.X0
         self.element_length = _median(self.elements.reference_length)
         self._check_rigid_body_modes(fixed, master, tied)
         self.pattern = Pattern.cached(self.edofs, self.free_map, self.free_map)
@@ -384,7 +382,8 @@ class System:
         self._ke = self._ke_store.reshape(conn.shape[0], m, m)
         self._ke_full = self._ke if m == 12 else None  # (n_el, 12, 12) for element_terms
         self._last_ke = None  # (ke, ke_dofs) of the last evaluation, while ke holds them
-        self._last_state = None
+        #: (state, lam, full, planar) of the last evaluation (``last_tangent``), or None
+        self._last_call = None
         #: the element tangents' buffer, lent to the Newton solver's factors
         #: (``_tangent_workspace``)
         self._workspace = None
@@ -662,10 +661,7 @@ class System:
             evaluate_elements(self.elements, state.x, state.R, B, dB, d2B, lam, fe, ke,
                               self._energy, parallel=parallel, strains=self._strains,
                               ke_dofs=ke_dofs)
-        self._last_lam = float(lam)
-        self._last_x = state.x
-        self._last_state = state
-        self._last_call = (full, planar)
+        self._last_call = (state, float(lam), full, planar)
         self._last_ke = (ke, ke_dofs)
         self._fe_dofs = fe_dofs
         #: the State whose element strains ``_strains`` holds (the last one evaluated)
@@ -680,7 +676,7 @@ class System:
         up (:meth:`last_tangent` evaluates them again), and a factor larger than the storage
         gets a larger one, which the element tangents use from then on. The next evaluation
         takes the storage back (``_claim_tangent_buffer``): a factor still holding its
-        values there then raises RuntimeError if asked to solve."""
+        values there then raises RevokedFactorError if asked to solve."""
         if self._workspace is None:
             # the hook holds the System weakly: a cycle would keep a dropped System (and its
             # GiB of arrays at 100 x 100) alive until the cyclic garbage collector ran
@@ -703,14 +699,21 @@ class System:
             self._ke = store[:old.size].reshape(old.shape)
             if self._ke_full is old:
                 self._ke_full = self._ke
-        if self._last_ke is not None and self._last_ke[0] is old:
+        self._forget_tangents(old)
+
+    def _forget_tangents(self, ke: np.ndarray) -> None:
+        """The element tangents ``ke`` are about to be overwritten: ``last_tangent`` no
+        longer assembles them (it evaluates again)."""
+        if self._last_ke is not None and self._last_ke[0] is ke:
             self._last_ke = None
 
     def _claim_tangent_buffer(self) -> None:
         """Before the element tangents' storage is written: a factor still holding its
-        values there can no longer solve (``FactorWorkspace.revoke``)."""
+        values there can no longer solve (``FactorWorkspace.revoke``), and the tangents
+        it held are forgotten."""
         if self._workspace is not None:
             self._workspace.revoke()
+        self._forget_tangents(self._ke)
 
     def _minus_loads(self, r: np.ndarray, lam: float) -> np.ndarray:
         """r - lam F in place (F the dead nodal loads; nothing to do without loads)."""
@@ -740,8 +743,6 @@ class System:
             # the position Hessians go into the element tangents' buffer (already resident;
             # n_el x 16 of its n_el x 36 values), whose tangents this gives up
             self._claim_tangent_buffer()
-            if self._last_ke is not None and self._last_ke[0] is self._ke:
-                self._last_ke = None
             fp, kp = np.empty((n_el, 4)), self._ke_store[:16 * n_el].reshape(n_el, 4, 4)
             evaluate_planar_positions(self.elements, state.x, state.R,
                                       self._uniform_field[0], lam, fp, kp, parallel=parallel)
@@ -805,14 +806,14 @@ class System:
     def last_tangent(self):
         """Free-free tangent (csr) of the state last passed to :meth:`element_terms`
         (evaluated again if its element tangents' buffer has been used since)."""
+        if self._last_call is None:
+            raise RuntimeError("last_tangent: no state has been evaluated yet")
+        state, lam, full, planar = self._last_call
         if self._last_ke is None:
-            if self._last_state is None:
-                raise RuntimeError("last_tangent: no state has been evaluated yet")
-            full, planar = self._last_call
-            self._element_terms(self._last_state, self._last_lam, full, planar)
+            self._element_terms(state, lam, full, planar)
         ke, ke_dofs = self._last_ke
         return self._with_moments(self._with_foundations(self.pattern.assemble(ke, ke_dofs),
-                                                         self._last_x), self._last_lam)
+                                                         state.x), lam)
 
     def force_scale(self, state: State, lam: float) -> float:
         """Size of the forces in play (N): the stress resultants and the dead loads.

@@ -88,8 +88,10 @@ def test_evaluating_again_revokes_a_factor_that_still_holds_the_buffer(
     assert not np.shares_memory(g._L, S._ke)
     # the tangents the buffer held were given up: last_tangent evaluates them again
     np.testing.assert_array_equal(S.last_tangent().toarray(), K0)
-    with pytest.raises(RuntimeError, match="values were overwritten"):
+    with pytest.raises(linsolve.RevokedFactorError, match="values were overwritten") as err:
         f.solve(b)
+    # not a RuntimeError: the solver's handlers for singular tangents never swallow it
+    assert not isinstance(err.value, RuntimeError)
     np.testing.assert_array_equal(g.solve(b), x)  # a factor of its own is untouched
     del f
     gc.collect()
@@ -97,7 +99,7 @@ def test_evaluating_again_revokes_a_factor_that_still_holds_the_buffer(
     assert np.shares_memory(h._L, S._ke)
     np.testing.assert_array_equal(h.solve(b), x)
     S.position_terms(st, 0.7)  # the planar position Hessians take the buffer back too
-    with pytest.raises(RuntimeError, match="values were overwritten"):
+    with pytest.raises(linsolve.RevokedFactorError, match="values were overwritten"):
         h.solve(b)
 
 

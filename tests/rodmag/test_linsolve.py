@@ -374,7 +374,7 @@ def test_a_workspace_holds_the_values_of_one_live_factor_at_a_time(monkeypatch):
     assert grows.size == n and len(seen) == 1 and np.shares_memory(f._L, seen[0])
     np.testing.assert_array_equal(f._L, ref._L)
     grows.revoke()  # the owner takes it back: f refuses to solve
-    with pytest.raises(RuntimeError, match="values were overwritten"):
+    with pytest.raises(ls.RevokedFactorError, match="values were overwritten"):
         f.solve(b)
     assert not grows.in_use
     g = ls.factorize(K, workspace=grows)
